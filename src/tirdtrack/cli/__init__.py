@@ -1,0 +1,1 @@
+"""The ``tirdtrack`` command line: one subcommand per module, each parsing and calling the library."""
