@@ -235,6 +235,8 @@ def torch_xyxy_to_cxcywh(box_xyxy: torch.Tensor) -> torch.Tensor:
 
 
 def _torch_terms(a: torch.Tensor, b: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    import torch
+
     ix1 = torch.maximum(a[..., 0], b[..., 0])
     iy1 = torch.maximum(a[..., 1], b[..., 1])
     ix2 = torch.minimum(a[..., 2], b[..., 2])
