@@ -1,0 +1,130 @@
+"""``ModelConfig``: the ``model:`` section of an experiment config (frozen dataclasses).
+
+The defaults are the official STARK-S50 (stark.md §1.1): one RGB stream, ResNet-50 to layer3 with
+frozen BatchNorm, hidden 256, 6 + 6 post-norm layers, corner head, 128 / 320 crops at factors 2 / 5.
+Every other model (STARK-ST50, the dual-stream TIR-D tracker, the CPU real-time family, the
+single-stream and RGB-D baselines) is a delta over these in ``configs/models/*.yaml``.
+``tirdtrack.models.build_model`` is the one place that maps this schema to constructor arguments.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from tirdtrack.core.modality import InputEncoding
+
+__all__ = [
+    "BACKBONES",
+    "INPUT_LAYERS",
+    "MERGES",
+    "BackboneConfig",
+    "HeadConfig",
+    "InputEncoding",
+    "ModelConfig",
+    "TransformerConfig",
+]
+
+#: Backbone trunks ``build_model`` knows (all truncated to stride 16).
+BACKBONES = (
+    "resnet18", "resnet34", "resnet50", "resnet101", "mobilenet_v3_small", "mobilenet_v3_large",
+)
+#: How a 1-channel modality (TIR, depth) reaches a 3-channel backbone: the paper's adaptation layer
+#: (3×3 conv, ReLU, 1×1 conv) or plain channel replication (the ablation). RGB is always direct.
+INPUT_LAYERS = ("adapter", "replicate")
+#: How the query-weighted search maps of several modalities merge before the corner head.
+MERGES = ("sum", "concat", "gate")
+
+
+@dataclass(frozen=True)
+class BackboneConfig:
+    """Per-stream feature extractor (every stream gets its own copy, same architecture).
+
+    ``trainable``: name prefixes inside the trunk whose parameters train (STARK: layer2, layer3;
+    conv1/layer1 stay frozen); ``("all",)`` trains everything, ``()`` freezes the trunk.
+    """
+
+    name: str = "resnet50"
+    trainable: tuple[str, ...] = ("layer2", "layer3")
+    frozen_bn: bool = True
+
+
+@dataclass(frozen=True)
+class TransformerConfig:
+    """DETR-style post-norm encoder–decoder (STARK); ``enc_layers`` is the paper's N_fus."""
+
+    d_model: int = 256
+    nhead: int = 8
+    enc_layers: int = 6
+    dec_layers: int = 6
+    dim_feedforward: int = 2048
+    dropout: float = 0.1
+
+
+@dataclass(frozen=True)
+class HeadConfig:
+    """Corner head (+ optional STARK-ST score head).
+
+    ``channels``: width of the first corner conv (then /2, /4, /8, → 1); ``corner_offset``: 0.0 for
+    STARK-S/ST (cell index × stride), 0.5 for cell centres; ``merge``: see ``MERGES``.
+    """
+
+    channels: int = 256
+    corner_offset: float = 0.0
+    score_head: bool = False
+    merge: str = "sum"
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """The whole network: streams, transformer, heads, input encodings and crop geometry.
+
+    ``modalities`` lists the streams in token order (e.g. ``("tir", "depth")`` gives tokens
+    ``[z_T, z_D, x_T, x_D]``); ``num_templates`` = 2 for STARK-ST (initial + dynamic template).
+    Crop sizes must be multiples of the backbone stride (16).
+    """
+
+    name: str = "stark_s50"
+    modalities: tuple[str, ...] = ("rgb",)
+    input_layer: str = "adapter"
+    adapter_hidden: int = 16
+    modality_embed: bool = True
+    num_templates: int = 1
+    template_size: int = 128
+    search_size: int = 320
+    template_factor: float = 2.0
+    search_factor: float = 5.0
+    backbone: BackboneConfig = field(default_factory=BackboneConfig)
+    transformer: TransformerConfig = field(default_factory=TransformerConfig)
+    head: HeadConfig = field(default_factory=HeadConfig)
+    encoding: InputEncoding = field(default_factory=InputEncoding)
+
+    def __post_init__(self) -> None:
+        bad = [m for m in self.modalities if m not in ("tir", "depth", "rgb")]
+        if not self.modalities or bad or len(set(self.modalities)) != len(self.modalities):
+            raise ValueError(f"model.modalities: need distinct names from tir, depth, rgb; "
+                             f"got {list(self.modalities)}")
+        if self.input_layer not in INPUT_LAYERS:
+            raise ValueError(f"model.input_layer must be one of {INPUT_LAYERS}, "
+                             f"got {self.input_layer!r}")
+        if self.backbone.name not in BACKBONES:
+            raise ValueError(f"model.backbone.name must be one of {BACKBONES}, "
+                             f"got {self.backbone.name!r}")
+        if self.head.merge not in MERGES:
+            raise ValueError(f"model.head.merge must be one of {MERGES}, got {self.head.merge!r}")
+        if self.transformer.d_model % self.transformer.nhead:
+            raise ValueError(f"model.transformer.d_model ({self.transformer.d_model}) must be "
+                             f"divisible by nhead ({self.transformer.nhead})")
+        if self.head.channels % 8 or self.head.channels < 8:
+            raise ValueError(f"model.head.channels must be a positive multiple of 8, "
+                             f"got {self.head.channels}")
+        for key in ("template_size", "search_size"):
+            size = getattr(self, key)
+            if size <= 0 or size % 16:
+                raise ValueError(f"model.{key} must be a positive multiple of 16, got {size}")
+        if self.num_templates < 1:
+            raise ValueError(f"model.num_templates must be >= 1, got {self.num_templates}")
+        if self.adapter_hidden < 1 or self.transformer.enc_layers < 0:
+            raise ValueError("model.adapter_hidden must be >= 1 and enc_layers >= 0")
+        if self.transformer.dec_layers < 1:
+            raise ValueError(f"model.transformer.dec_layers must be >= 1, "
+                             f"got {self.transformer.dec_layers}")
