@@ -1,1 +1,29 @@
-"""tirdtrack.config."""
+"""Typed configuration: frozen dataclass schema, YAML ``_base_`` inheritance, ``--set`` overrides.
+
+See ``docs/config.md``. The loader is generic over dataclass trees; the project schema is
+:class:`~tirdtrack.config.schema.ExperimentConfig`.
+"""
+
+from .loader import (
+    ConfigError,
+    apply_overrides,
+    coerce_value,
+    config_from_dict,
+    config_to_dict,
+    dump_config,
+    load_config,
+    load_yaml_tree,
+    parse_override,
+)
+
+__all__ = [
+    "ConfigError",
+    "apply_overrides",
+    "coerce_value",
+    "config_from_dict",
+    "config_to_dict",
+    "dump_config",
+    "load_config",
+    "load_yaml_tree",
+    "parse_override",
+]
