@@ -15,9 +15,29 @@ from .loader import (
     load_yaml_tree,
     parse_override,
 )
+from .model import ModelConfig
+from .schema import (
+    SCHEMA_VERSION,
+    AugmentConfig,
+    DataConfig,
+    DatasetSpec,
+    ExperimentConfig,
+    JitterConfig,
+    TrackConfig,
+    TrainConfig,
+)
 
 __all__ = [
+    "SCHEMA_VERSION",
+    "AugmentConfig",
     "ConfigError",
+    "DataConfig",
+    "DatasetSpec",
+    "ExperimentConfig",
+    "JitterConfig",
+    "ModelConfig",
+    "TrackConfig",
+    "TrainConfig",
     "apply_overrides",
     "coerce_value",
     "config_from_dict",

@@ -1,0 +1,207 @@
+"""The experiment schema: frozen dataclasses holding every default.
+
+``ExperimentConfig`` has four sections: ``model`` (:class:`~tirdtrack.config.model.ModelConfig`,
+owned by the models package), ``data`` (pair sampling, jitter, augmentation, datasets), ``train``
+(optimiser, schedule, loop, checkpoints) and ``track`` (the online tracker's update and
+re-detection rules). YAML experiment files are deltas over these defaults (``docs/config.md``).
+Bump :data:`SCHEMA_VERSION` when a field changes meaning; old files then fail loudly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from .model import ModelConfig
+
+__all__ = [
+    "SCHEMA_VERSION",
+    "AugmentConfig",
+    "DataConfig",
+    "DatasetSpec",
+    "ExperimentConfig",
+    "JitterConfig",
+    "TrackConfig",
+    "TrainConfig",
+]
+
+SCHEMA_VERSION = 1
+
+
+@dataclass(frozen=True)
+class DatasetSpec:
+    """One training or validation dataset.
+
+    Attributes:
+        path: a dataset folder (``list.txt`` of sequences), or one sequence folder in any layout
+            ``tirdtrack.io.open_sequence`` detects. Relative paths resolve against the working
+            directory.
+        weight: sampling ratio against the other datasets of the same list (STARK uses 1:1:1:1).
+        sim_suite: when set (``"train"`` or ``"val"``) and ``path`` holds no dataset yet, the
+            simulator generates that suite into ``path`` first (a cache folder).
+        sim_sequences: number of sequences to simulate (0 = the suite's default).
+        sim_seed: simulator seed, so the cache is reproducible.
+    """
+
+    path: str = ""
+    weight: float = 1.0
+    sim_suite: str | None = None
+    sim_sequences: int = 0
+    sim_seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not self.path:
+            raise ValueError("dataset: 'path' is required")
+        if self.weight <= 0:
+            raise ValueError(f"dataset {self.path}: weight must be > 0, got {self.weight}")
+
+
+@dataclass(frozen=True)
+class JitterConfig:
+    """STARK box jitter (stark.md §3.2): ``wh' = wh·exp(N(0,1)·scale)``,
+    ``c' = c + sqrt(w'h')·center·(U(0,1) − 0.5)`` per axis."""
+
+    center: float = 0.0
+    scale: float = 0.0
+
+
+@dataclass(frozen=True)
+class AugmentConfig:
+    """Modality-aware augmentation; probabilities are per sample, magnitudes are ranges.
+
+    TIR values act on the encoded crop (``core.modality`` output, ~[0, 1]); depth values act on
+    metres before encoding, so augmented depth stays metric.
+    """
+
+    flip_prob: float = 0.5
+    tir_gain: float = 0.2
+    tir_offset: float = 0.05
+    tir_noise_std: float = 0.01
+    tir_blur_prob: float = 0.1
+    tir_gamma: float = 0.3
+    depth_beam_dropout_prob: float = 0.3
+    depth_beam_dropout_frac: float = 0.15
+    depth_range_noise_m: float = 0.03
+    depth_missing_frac: float = 0.05
+    rgb_brightness: float = 0.2
+    rgb_color: float = 0.1
+    grayscale_prob: float = 0.05
+
+
+@dataclass(frozen=True)
+class DataConfig:
+    """Training-time data: which datasets, how pairs are drawn, jitter and augmentation.
+
+    Crop factors and sizes are not here: they belong to the model (``TrackerNet`` attributes), so a
+    model is never fed crops of another geometry.
+    """
+
+    train: tuple[DatasetSpec, ...] = ()
+    val: tuple[DatasetSpec, ...] = ()
+    max_gap: int = 200
+    min_visible: int = 2
+    negative_prob: float = 0.0
+    search_jitter: JitterConfig = field(default_factory=lambda: JitterConfig(4.5, 0.5))
+    template_jitter: JitterConfig = field(default_factory=JitterConfig)
+    augment: AugmentConfig = field(default_factory=AugmentConfig)
+    num_workers: int = 0
+    max_resample: int = 20
+
+    def __post_init__(self) -> None:
+        if self.max_gap < 1:
+            raise ValueError(f"data.max_gap must be >= 1, got {self.max_gap}")
+        if not 0.0 <= self.negative_prob <= 1.0:
+            raise ValueError(f"data.negative_prob must be in [0, 1], got {self.negative_prob}")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Optimiser, schedule and loop (paper §IV-E/F, stark.md §3.1).
+
+    Attributes:
+        stage: ``"box"`` trains the box regression (5·L1 + 2·GIoU); ``"score"`` trains only the
+            parameters whose names contain one of ``score_param_keys`` with BCE (STARK-ST stage 2).
+        backbone_lr_mult: k in η_backbone = k·η_base; 0 freezes the backbones.
+        warmup_epochs: linear warm-up length (may be fractional); cosine annealing follows to
+            ``min_lr_ratio``·lr at the last iteration.
+        amp: ``"auto"`` = bf16 on a CUDA device that supports it, fp16 otherwise, off on CPU.
+        checkpoint_every, val_every: in epochs; 0 disables (a final checkpoint is always written).
+    """
+
+    stage: Literal["box", "score"] = "box"
+    seed: int = 42
+    epochs: int = 100
+    samples_per_epoch: int = 6000
+    batch_size: int = 16
+    lr: float = 1e-4
+    backbone_lr_mult: float = 0.1
+    weight_decay: float = 1e-4
+    betas: tuple[float, float] = (0.9, 0.999)
+    warmup_epochs: float = 10.0
+    min_lr_ratio: float = 0.0
+    grad_clip: float = 0.1
+    l1_weight: float = 5.0
+    giou_weight: float = 2.0
+    score_weight: float = 1.0
+    backbone_param_keys: tuple[str, ...] = ("backbone",)
+    score_param_keys: tuple[str, ...] = ("score_head",)
+    amp: Literal["auto", "off", "bf16", "fp16"] = "auto"
+    device: str = "auto"
+    checkpoint_every: int = 10
+    keep_last: int = 3
+    val_every: int = 10
+    val_samples: int = 500
+    log_every: int = 20
+    progress: bool = True
+
+    def __post_init__(self) -> None:
+        if self.epochs < 1 or self.samples_per_epoch < 1 or self.batch_size < 1:
+            raise ValueError("train: epochs, samples_per_epoch and batch_size must be >= 1")
+        if self.backbone_lr_mult < 0:
+            raise ValueError(f"train.backbone_lr_mult must be >= 0, got {self.backbone_lr_mult}")
+        if self.warmup_epochs < 0 or self.warmup_epochs > self.epochs:
+            raise ValueError(
+                f"train.warmup_epochs must be in [0, {self.epochs}], got {self.warmup_epochs}"
+            )
+        if self.keep_last < 1:
+            raise ValueError(f"train.keep_last must be >= 1, got {self.keep_last}")
+
+
+@dataclass(frozen=True)
+class TrackConfig:
+    """Online tracker behaviour (STARK-ST template update, loss handling, map-back clipping).
+
+    Attributes:
+        update_interval: frames between dynamic-template updates (STARK-ST: 200); 0 = never.
+        update_threshold: minimum presence confidence for a template update (STARK-ST: 0.5).
+        lost_threshold: below this confidence the target counts as lost (box reported absent).
+        widen_factor: search factor multiplier per consecutive lost frame, re-detection aid.
+        max_search_factor: cap on the widened search factor.
+        clip_margin_px: STARK ``clip_box`` margin keeping the state inside the image.
+    """
+
+    update_interval: int = 200
+    update_threshold: float = 0.5
+    lost_threshold: float = 0.3
+    widen_factor: float = 1.0
+    max_search_factor: float = 8.0
+    clip_margin_px: float = 10.0
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """A complete experiment; saved resolved in every run directory and checkpoint."""
+
+    schema_version: int = SCHEMA_VERSION
+    name: str = ""
+    model: ModelConfig = field(default_factory=ModelConfig)
+    data: DataConfig = field(default_factory=DataConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+    track: TrackConfig = field(default_factory=TrackConfig)
+
+    def __post_init__(self) -> None:
+        if self.schema_version != SCHEMA_VERSION:
+            raise ValueError(
+                f"schema_version {self.schema_version} is not supported (this build reads "
+                f"{SCHEMA_VERSION}); see docs/config.md for the changes"
+            )
