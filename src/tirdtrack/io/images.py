@@ -1,0 +1,128 @@
+"""PNG / JPEG reading and writing with truncation detection.
+
+``cv2.imread`` on a truncated file either returns ``None`` or, worse, a partly grey image with only
+a libpng/libjpeg warning on stderr. We therefore read the bytes once, check that the file ends with
+its format's end marker (PNG ``IEND`` chunk, JPEG ``EOI``), and decode from the same buffer, so the
+check costs no extra I/O and no extra decode. Arrays are returned as stored: single-channel files
+as ``(H, W)``, colour files as ``(H, W, 3)`` in **RGB** order (cv2's BGR never leaves this module).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from . import DatasetError
+
+__all__ = ["IMAGE_SUFFIXES", "read_image", "read_image_size", "write_image"]
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+# The IEND chunk is always the same 12 bytes: zero length, type, CRC.
+_PNG_IEND = b"\x00\x00\x00\x00IEND\xaeB`\x82"
+_JPEG_SOI = b"\xff\xd8"
+_JPEG_EOI = b"\xff\xd9"
+# Some cameras pad JPEG files after EOI; look for the marker in this many trailing bytes.
+_JPEG_TAIL = 64
+
+_MODES = {
+    "unchanged": cv2.IMREAD_UNCHANGED,
+    "gray": cv2.IMREAD_GRAYSCALE,
+    "color": cv2.IMREAD_COLOR,
+}
+
+
+def _read_bytes(path: Path) -> np.ndarray:
+    try:
+        return np.fromfile(path, dtype=np.uint8)
+    except FileNotFoundError:
+        raise DatasetError(f"{path}: file not found") from None
+    except OSError as exc:
+        raise DatasetError(f"{path}: cannot read ({exc})") from None
+
+
+def _check_complete(path: Path, buf: np.ndarray) -> None:
+    """Raise ``DatasetError`` if a PNG or JPEG buffer lacks its end marker."""
+    head = buf[:8].tobytes()
+    if head.startswith(_PNG_SIGNATURE):
+        tail = buf[-64:].tobytes()
+        if not tail.endswith(_PNG_IEND) and _PNG_IEND not in tail:
+            raise DatasetError(
+                f"{path}: truncated PNG ({buf.size} bytes, no IEND chunk at the end)"
+            )
+    elif head.startswith(_JPEG_SOI) and _JPEG_EOI not in buf[-_JPEG_TAIL:].tobytes():
+        raise DatasetError(f"{path}: truncated JPEG ({buf.size} bytes, no end-of-image marker)")
+
+
+def read_image(path: str | Path, mode: str = "unchanged") -> np.ndarray:
+    """Decode one image file, refusing truncated or undecodable ones.
+
+    Args:
+        path: a PNG, JPEG, BMP or TIFF file.
+        mode: ``"unchanged"`` (bit depth and channel count as stored: uint16 PNGs stay uint16),
+            ``"gray"`` (``(H, W)`` uint8; for JPEG the decoder's luma channel) or ``"color"``
+            (``(H, W, 3)`` uint8 RGB).
+
+    Returns:
+        ``(H, W)`` or ``(H, W, 3)`` (``(H, W, 4)`` RGBA for 4-channel files with
+        ``"unchanged"``) array, C-contiguous.
+
+    Raises:
+        DatasetError: missing, truncated or undecodable file (the message names it).
+    """
+    path = Path(path)
+    flag = _MODES.get(mode)
+    if flag is None:
+        raise ValueError(f"read_image: mode must be one of {sorted(_MODES)}, got {mode!r}")
+    buf = _read_bytes(path)
+    if buf.size == 0:
+        raise DatasetError(f"{path}: empty file")
+    _check_complete(path, buf)
+    img = cv2.imdecode(buf, flag)
+    if img is None:
+        raise DatasetError(f"{path}: not a decodable image")
+    if img.ndim == 3:
+        code = cv2.COLOR_BGRA2RGBA if img.shape[2] == 4 else cv2.COLOR_BGR2RGB
+        img = cv2.cvtColor(img, code)
+    return img
+
+
+def read_image_size(path: str | Path) -> tuple[int, int]:
+    """``(width, height)`` of an image, from the PNG header when possible (no decode)."""
+    path = Path(path)
+    with open(path, "rb") as f:
+        head = f.read(24)
+    if head.startswith(_PNG_SIGNATURE) and len(head) == 24 and head[12:16] == b"IHDR":
+        return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+    img = read_image(path)
+    return int(img.shape[1]), int(img.shape[0])
+
+
+def write_image(path: str | Path, image: np.ndarray, png_compression: int = 1) -> Path:
+    """Write ``image`` losslessly or as the suffix says; colour input is RGB order.
+
+    Args:
+        path: destination; the suffix picks the format (``.png`` keeps uint16).
+        image: ``(H, W)`` uint8/uint16 or ``(H, W, 3)`` uint8 RGB.
+        png_compression: zlib level 0–9; 1 is fast to write and decodes as fast as 9.
+
+    Raises:
+        ValueError: unsupported shape or dtype, or the encoder failed.
+    """
+    path = Path(path)
+    img = np.asarray(image)
+    if img.dtype not in (np.uint8, np.uint16):
+        raise ValueError(f"{path}: images must be uint8 or uint16, got {img.dtype}")
+    if img.ndim == 3 and img.shape[2] == 3:
+        img = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
+    elif img.ndim != 2:
+        raise ValueError(f"{path}: expected (H, W) or (H, W, 3), got shape {img.shape}")
+    params = [cv2.IMWRITE_PNG_COMPRESSION, png_compression] if path.suffix.lower() == ".png" else []
+    ok, enc = cv2.imencode(path.suffix, img, params)
+    if not ok:
+        raise ValueError(f"{path}: encoding as {path.suffix} failed")
+    enc.tofile(path)
+    return path
