@@ -1,0 +1,71 @@
+"""``build_model``: the one map from ``ModelConfig`` to constructor arguments, and the
+parameter-group split the trainer uses for the paper's differential learning rate."""
+
+from __future__ import annotations
+
+from torch import nn
+
+from tirdtrack.config.model import ModelConfig
+from tirdtrack.core.modality import input_channels
+
+from .backbone import build_backbone
+from .heads import CornerHead, ScoreHead, SearchMerge
+from .net import AdaptationLayer, ChannelReplicate, Stream, TrackerNet
+from .transformer import Transformer
+
+__all__ = ["build_model", "split_backbone_params"]
+
+
+def _input_layer(modality: str, channels: int, cfg: ModelConfig) -> nn.Module:
+    if modality == "rgb":
+        return nn.Identity()
+    if cfg.input_layer == "replicate":
+        if channels != 1:
+            raise ValueError(f"model.input_layer 'replicate' needs a 1-channel {modality} input, "
+                             f"got {channels} channels (disable encoding.depth_valid_channel)")
+        return ChannelReplicate()
+    return AdaptationLayer(channels, cfg.adapter_hidden)
+
+
+def build_model(cfg: ModelConfig) -> TrackerNet:
+    """Build a randomly initialised ``TrackerNet`` (no download; load weights with
+    ``transfer`` / ``load_checkpoint`` / ``load_official_stark``)."""
+    tcfg = cfg.transformer
+    streams: dict[str, Stream] = {}
+    channels: dict[str, int] = {}
+    for m in cfg.modalities:
+        channels[m] = input_channels(m, cfg.encoding)
+        backbone = build_backbone(cfg.backbone.name, cfg.backbone.trainable, cfg.backbone.frozen_bn)
+        streams[m] = Stream(_input_layer(m, channels[m], cfg), backbone, tcfg.d_model)
+    return TrackerNet(
+        streams=streams,
+        in_channels=channels,
+        transformer=Transformer(tcfg.d_model, tcfg.nhead, tcfg.enc_layers, tcfg.dec_layers,
+                                tcfg.dim_feedforward, tcfg.dropout),
+        box_head=CornerHead(tcfg.d_model, cfg.head.channels, cfg.head.corner_offset),
+        merge=SearchMerge(cfg.head.merge, tcfg.d_model, len(cfg.modalities)),
+        score_head=ScoreHead(tcfg.d_model) if cfg.head.score_head else None,
+        modality_embed=cfg.modality_embed,
+        num_templates=cfg.num_templates,
+        template_size=cfg.template_size,
+        search_size=cfg.search_size,
+        template_factor=cfg.template_factor,
+        search_factor=cfg.search_factor,
+    )
+
+
+def split_backbone_params(
+    model: TrackerNet,
+) -> tuple[list[nn.Parameter], list[nn.Parameter]]:
+    """Trainable parameters split into ``(backbone, rest)`` for AdamW groups.
+
+    ``backbone`` = every ``streams.<m>.backbone.*`` parameter with ``requires_grad`` (paper §IV-E:
+    learning rate k · base, k = 0.1); ``rest`` = adapters, projections, modality embeddings,
+    transformer, heads (base learning rate). Frozen parameters are in neither list.
+    """
+    backbone, rest = [], []
+    for name, p in model.named_parameters():
+        if not p.requires_grad:
+            continue
+        (backbone if ".backbone." in f".{name}" else rest).append(p)
+    return backbone, rest

@@ -1,0 +1,273 @@
+"""``TrackerNet``: one STARK-style network class for every variant (paper §IV, design.md).
+
+A *stream* per modality — input layer (adaptation layer, channel replication, or nothing for RGB),
+stride-16 backbone, 1×1 projection to ``d_model`` — turns template and search crops into tokens.
+Tokens of all templates and modalities come first, the search tokens last, e.g.
+``[z_T, z_D, x_T, x_D]``; each carries its sine position plus, with several modalities, a learned
+modality embedding (both added to queries/keys in every layer, as DETR treats positions). The
+encoder (the paper's fusion encoder, N_fus layers) and a single-query decoder follow; each
+modality's search tokens are weighted by their dot product with the decoder output (STARK's
+``forward_box_head``), merged, and fed to the corner head; the optional score head reads the decoder
+output. Official STARK-S50/ST50 is this class with one RGB stream (``official.py`` maps names).
+
+Inputs are ``dict[modality, Tensor]`` of ``(B, C, H, W)`` float32 encoded by
+``tirdtrack.core.modality`` (C = 1 for TIR, 1–2 for depth, 3 for RGB). For ``num_templates > 1``
+(STARK-ST) a template tensor may be ``(B, T, C, H, W)``; a ``(B, C, H, W)`` one fills every slot,
+as the official tracker duplicates the first template at initialisation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import torch
+from torch import nn
+
+from tirdtrack.core.modality import IMAGENET_MEAN, IMAGENET_STD
+
+from .backbone import Backbone
+from .heads import CornerHead, ScoreHead, SearchMerge
+from .position import sine_position_encoding
+from .transformer import Transformer
+
+__all__ = ["AdaptationLayer", "ChannelReplicate", "Stream", "TemplateCache", "TrackerNet"]
+
+
+class AdaptationLayer(nn.Module):
+    """Paper §IV-B: 3×3 conv → ReLU → 1×1 conv, ``in_channels`` → 3-channel pseudo-RGB."""
+
+    def __init__(self, in_channels: int = 1, hidden: int = 16) -> None:
+        super().__init__()
+        self.conv1 = nn.Conv2d(in_channels, hidden, 3, padding=1)
+        self.conv2 = nn.Conv2d(hidden, 3, 1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.conv2(torch.relu(self.conv1(x)))
+
+
+class ChannelReplicate(nn.Module):
+    """Ablation input layer: copy the [0, 1] channel to 3 and apply ImageNet mean/std.
+
+    The normalisation puts the copy in the value range an ImageNet-pretrained trunk expects, the
+    same treatment an RGB crop gets; it has no parameters.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).reshape(1, 3, 1, 1), False)
+        self.register_buffer("std", torch.tensor(IMAGENET_STD).reshape(1, 3, 1, 1), False)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return (x.expand(-1, 3, -1, -1) - self.mean) / self.std
+
+
+class Stream(nn.Module):
+    """Input layer + backbone + 1×1 projection: ``(B, C, H, W)`` → ``(B, D, H/16, W/16)``."""
+
+    def __init__(self, input_layer: nn.Module, backbone: Backbone, d_model: int) -> None:
+        super().__init__()
+        self.adapter = input_layer
+        self.backbone = backbone
+        self.proj = nn.Conv2d(backbone.out_channels, d_model, 1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.proj(self.backbone(self.adapter(x)))
+
+
+@dataclass(frozen=True)
+class TemplateCache:
+    """Encoded template slots, reused for every search frame.
+
+    Each slot holds ``tokens`` and ``pos`` ``(Lz, B, D)`` (all modalities concatenated) and ``mask``
+    ``(B, Lz)`` bool or ``None`` (no padding).
+    """
+
+    tokens: tuple[torch.Tensor, ...]
+    pos: tuple[torch.Tensor, ...]
+    masks: tuple[torch.Tensor | None, ...]
+
+
+class TrackerNet(nn.Module):
+    """Single-/multi-stream STARK tracker network; build it with ``tirdtrack.models.build_model``.
+
+    Attributes: ``modalities``, ``template_size``, ``search_size``, ``template_factor``,
+    ``search_factor``, ``num_templates``, ``has_score_head``, ``in_channels`` (per modality).
+    """
+
+    def __init__(
+        self,
+        streams: dict[str, Stream],
+        in_channels: dict[str, int],
+        transformer: Transformer,
+        box_head: CornerHead,
+        merge: SearchMerge,
+        score_head: ScoreHead | None = None,
+        modality_embed: bool = True,
+        num_queries: int = 1,
+        num_templates: int = 1,
+        template_size: int = 128,
+        search_size: int = 320,
+        template_factor: float = 2.0,
+        search_factor: float = 5.0,
+    ) -> None:
+        super().__init__()
+        self.modalities: tuple[str, ...] = tuple(streams)
+        self.in_channels = dict(in_channels)
+        self.streams = nn.ModuleDict(streams)
+        self.transformer = transformer
+        self.box_head = box_head
+        self.merge = merge
+        self.score_head = score_head
+        d_model = transformer.d_model
+        self.d_model = d_model
+        self.query_embed = nn.Embedding(num_queries, d_model)
+        # A single stream has nothing to tell apart; official STARK has no such table.
+        use_embed = modality_embed and len(self.modalities) > 1
+        self.modality_embed = nn.Embedding(len(self.modalities), d_model) if use_embed else None
+        self.num_templates = num_templates
+        self.template_size = template_size
+        self.search_size = search_size
+        self.template_factor = template_factor
+        self.search_factor = search_factor
+
+    @property
+    def has_score_head(self) -> bool:
+        return self.score_head is not None
+
+    def _check(self, images: dict[str, torch.Tensor], size: int, what: str) -> None:
+        missing = [m for m in self.modalities if m not in images]
+        if missing:
+            raise ValueError(f"{what}: missing modalities {missing}; the model needs "
+                             f"{list(self.modalities)}")
+        for m in self.modalities:
+            x = images[m]
+            if x.shape[-3] != self.in_channels[m] or x.shape[-2:] != (size, size):
+                raise ValueError(f"{what}[{m!r}]: expected (..., {self.in_channels[m]}, {size}, "
+                                 f"{size}), got {tuple(x.shape)}")
+
+    def _tokens(
+        self, images: dict[str, torch.Tensor], mask: torch.Tensor | None
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+        """One crop per modality → tokens, pos ``(M·HW, B, D)`` and mask ``(B, M·HW)`` or None."""
+        toks, poss, masks = [], [], []
+        for i, m in enumerate(self.modalities):
+            feat = self.streams[m](images[m])
+            batch, _, height, width = feat.shape
+            fmask = None
+            if mask is not None:
+                # Nearest downsampling of the image padding mask, as STARK's backbone does.
+                fmask = nn.functional.interpolate(mask[None].float(), size=(height, width))
+                fmask = fmask.to(torch.bool)[0]
+            pos = sine_position_encoding(fmask, height, width, self.d_model // 2,
+                                         device=feat.device)
+            pos = pos.flatten(2).permute(2, 0, 1).expand(-1, batch, -1)
+            if self.modality_embed is not None:
+                pos = pos + self.modality_embed.weight[i]
+            toks.append(feat.flatten(2).permute(2, 0, 1))
+            poss.append(pos)
+            masks.append(fmask.flatten(1) if fmask is not None else None)
+        cat_mask = None
+        if mask is not None:
+            cat_mask = torch.cat([mk for mk in masks if mk is not None], dim=1)
+        return torch.cat(toks, 0), torch.cat(poss, 0), cat_mask
+
+    def encode_template(
+        self, template: dict[str, torch.Tensor], template_mask: torch.Tensor | None = None
+    ) -> TemplateCache:
+        """Encode the template crop(s) once.
+
+        Args:
+            template: per modality ``(B, C, Ht, Wt)`` (fills every slot) or ``(B, T, C, Ht, Wt)``.
+            template_mask: ``(B, Ht, Wt)`` or ``(B, T, Ht, Wt)`` bool, True = padded pixel.
+        """
+        self._check(template, self.template_size, "template")
+        first = template[self.modalities[0]]
+        if first.dim() == 4:
+            tok, pos, mask = self._tokens(template, template_mask)
+            n = self.num_templates
+            return TemplateCache((tok,) * n, (pos,) * n, (mask,) * n)
+        if first.shape[1] != self.num_templates:
+            raise ValueError(f"template: expected {self.num_templates} template slots, got "
+                             f"{first.shape[1]}")
+        slots = [self._tokens({m: template[m][:, t] for m in self.modalities},
+                              template_mask[:, t] if template_mask is not None else None)
+                 for t in range(self.num_templates)]
+        return TemplateCache(*(tuple(s[k] for s in slots) for k in range(3)))
+
+    def update_template(
+        self,
+        cache: TemplateCache,
+        slot: int,
+        template: dict[str, torch.Tensor],
+        template_mask: torch.Tensor | None = None,
+    ) -> TemplateCache:
+        """A new cache with slot ``slot`` re-encoded from ``(B, C, Ht, Wt)`` crops (STARK-ST)."""
+        if not 0 <= slot < self.num_templates:
+            raise ValueError(f"template slot {slot} out of range 0..{self.num_templates - 1}")
+        self._check(template, self.template_size, "template")
+        tok, pos, mask = self._tokens(template, template_mask)
+
+        def put(seq: tuple, value: object) -> tuple:
+            return (*seq[:slot], value, *seq[slot + 1:])
+
+        return replace(cache, tokens=put(cache.tokens, tok), pos=put(cache.pos, pos),
+                       masks=put(cache.masks, mask))
+
+    def forward_search(
+        self,
+        cache: TemplateCache,
+        search: dict[str, torch.Tensor],
+        search_mask: torch.Tensor | None = None,
+    ) -> dict[str, torch.Tensor]:
+        """Track one search crop against cached templates.
+
+        Args:
+            cache: from ``encode_template``.
+            search: per modality ``(B, C, Hs, Ws)`` float32 encoded crops.
+            search_mask: ``(B, Hs, Ws)`` bool, True = padded pixel, or ``None`` (no padding).
+
+        Returns:
+            ``boxes`` ``(B, 4)`` cx, cy, w, h normalised to the search crop; ``boxes_xyxy``
+            ``(B, 4)``; ``score_logits`` ``(B,)`` when the model has a score head.
+        """
+        self._check(search, self.search_size, "search")
+        x_tok, x_pos, x_mask = self._tokens(search, search_mask)
+        src = torch.cat([*cache.tokens, x_tok], 0)
+        pos = torch.cat([*cache.pos, x_pos], 0)
+        mask = None
+        masks = [*cache.masks, x_mask]
+        if any(mk is not None for mk in masks):
+            lengths = [t.shape[0] for t in (*cache.tokens, x_tok)]
+            batch = x_tok.shape[1]
+            mask = torch.cat([mk if mk is not None else
+                              torch.zeros(batch, n, dtype=torch.bool, device=x_tok.device)
+                              for mk, n in zip(masks, lengths, strict=True)], dim=1)
+        hs, memory = self.transformer(src, pos, self.query_embed.weight, mask)
+        query = hs[0]  # (B, D): the single target query
+        n_search = x_tok.shape[0]
+        enc = memory[-n_search:].permute(1, 0, 2)  # (B, M·HW, D), search tokens last
+        side = self.search_size // 16
+        maps = []
+        for part in enc.chunk(len(self.modalities), dim=1):
+            # STARK: raw dot-product similarity to the query, no softmax, no scaling.
+            att = part @ query.unsqueeze(-1)
+            opt = (part * att).transpose(1, 2)
+            maps.append(opt.reshape(opt.shape[0], self.d_model, side, side))
+        xyxy = self.box_head(self.merge(maps))
+        cxcywh = torch.stack(((xyxy[:, 0] + xyxy[:, 2]) / 2, (xyxy[:, 1] + xyxy[:, 3]) / 2,
+                              xyxy[:, 2] - xyxy[:, 0], xyxy[:, 3] - xyxy[:, 1]), dim=1)
+        out = {"boxes": cxcywh, "boxes_xyxy": xyxy}
+        if self.score_head is not None:
+            out["score_logits"] = self.score_head(query)
+        return out
+
+    def forward(
+        self,
+        template: dict[str, torch.Tensor],
+        search: dict[str, torch.Tensor],
+        template_mask: torch.Tensor | None = None,
+        search_mask: torch.Tensor | None = None,
+    ) -> dict[str, torch.Tensor]:
+        """``encode_template`` + ``forward_search`` (training path); see those for shapes."""
+        return self.forward_search(self.encode_template(template, template_mask), search,
+                                   search_mask)
