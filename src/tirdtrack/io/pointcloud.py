@@ -1,0 +1,163 @@
+"""Point-cloud files: KITTI ``.bin``, PCD (through ``pypcd4``), NumPy ``.npy``/``.npz``.
+
+Every reader returns a :class:`PointCloud`: ``xyz`` ``(N, 3)`` float32 metres in the sensor
+frame, plus optional per-point ``intensity``, ``ring`` (0 = lowest beam) and ``time_s`` (seconds
+relative to ``stamp_ns``). Points without a return (NaN coordinates, as organised clouds store
+them) are dropped and counted in the log; a cloud with no finite point is an error naming the file.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["PointCloud", "read_kitti_bin", "read_npy", "read_pcd", "read_pointcloud"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class PointCloud:
+    """One LiDAR sweep.
+
+    ``xyz``: ``(N, 3)`` float32, metres, sensor frame. ``intensity``: ``(N,)`` float32 or None.
+    ``ring``: ``(N,)`` int16 beam index or None. ``time_s``: ``(N,)`` float64 seconds relative to
+    ``stamp_ns`` (per-point firing time) or None. ``stamp_ns``: the sweep's stamp, int ns or None.
+    """
+
+    xyz: np.ndarray
+    intensity: np.ndarray | None = None
+    ring: np.ndarray | None = None
+    time_s: np.ndarray | None = None
+    stamp_ns: int | None = None
+
+    def __len__(self) -> int:
+        return int(self.xyz.shape[0])
+
+    def point_times_ns(self) -> np.ndarray | None:
+        """Absolute per-point firing times, ``(N,)`` int64 ns, or None without times or stamp."""
+        if self.time_s is None or self.stamp_ns is None:
+            return None
+        return self.stamp_ns + np.rint(self.time_s * 1e9).astype(np.int64)
+
+    def select(self, mask: np.ndarray) -> PointCloud:
+        """The sub-cloud of the points where ``mask`` is true (bool ``(N,)`` or indices)."""
+        return PointCloud(
+            self.xyz[mask],
+            None if self.intensity is None else self.intensity[mask],
+            None if self.ring is None else self.ring[mask],
+            None if self.time_s is None else self.time_s[mask],
+            self.stamp_ns,
+        )
+
+
+def finite_cloud(cloud: PointCloud, source: str) -> PointCloud:
+    """Drop points with non-finite coordinates; raise if nothing finite remains."""
+    if len(cloud) == 0:
+        raise ValueError(f"{source}: the point cloud is empty")
+    ok = np.isfinite(cloud.xyz).all(axis=1)
+    if not ok.all():
+        if not ok.any():
+            raise ValueError(f"{source}: all {len(cloud)} points have NaN/inf coordinates")
+        log.info("%s: dropped %d no-return (NaN) points of %d", source, int((~ok).sum()), len(ok))
+        cloud = cloud.select(ok)
+    return cloud
+
+
+def read_kitti_bin(path: str | Path) -> PointCloud:
+    """KITTI Velodyne ``.bin``: ``N×4`` float32 little-endian (x, y, z, reflectance)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"point cloud not found: {path}")
+    size = path.stat().st_size
+    if size % 16:
+        raise ValueError(
+            f"{path}: {size} bytes is not a whole number of 16-byte (x, y, z, r float32) points; "
+            "the file is truncated or not a KITTI .bin"
+        )
+    a = np.fromfile(path, dtype="<f4").reshape(-1, 4)
+    return finite_cloud(PointCloud(np.ascontiguousarray(a[:, :3]), a[:, 3].copy()), str(path))
+
+
+def read_pcd(path: str | Path) -> PointCloud:
+    """PCD (ASCII, binary or binary_compressed) via ``pypcd4``; fields x, y, z required.
+
+    Optional fields: ``intensity`` (or ``i``), ``ring``, ``time``/``t``/``timestamp`` (seconds
+    relative to the sweep; Ouster-style integer ``t`` in nanoseconds is converted).
+    """
+    from pypcd4 import PointCloud as Pcd
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"point cloud not found: {path}")
+    try:
+        pc = Pcd.from_path(path)
+    except Exception as exc:  # pypcd4 raises assorted types on malformed headers/data
+        raise ValueError(f"{path}: cannot read PCD: {exc}") from exc
+    data = pc.pc_data
+    names = data.dtype.names or ()
+    for f in ("x", "y", "z"):
+        if f not in names:
+            raise ValueError(f"{path}: PCD has no '{f}' field (fields: {list(names)})")
+    xyz = np.stack([data["x"], data["y"], data["z"]], axis=1).astype(np.float32).reshape(-1, 3)
+    return finite_cloud(_extras_from_struct(data.reshape(-1), xyz, None), str(path))
+
+
+def _extras_from_struct(data: np.ndarray, xyz: np.ndarray, stamp_ns: int | None) -> PointCloud:
+    names = data.dtype.names or ()
+    inten = next((data[n].astype(np.float32) for n in ("intensity", "i") if n in names), None)
+    ring = data["ring"].astype(np.int16) if "ring" in names else None
+    time_s = None
+    for n in ("time", "t", "timestamp"):
+        if n in names:
+            t = data[n]
+            # Integer time fields (Ouster 't', uint32 ns) count nanoseconds; floats count seconds.
+            time_s = t.astype(np.float64) * (1e-9 if np.issubdtype(t.dtype, np.integer) else 1.0)
+            break
+    return PointCloud(xyz, inten, ring, time_s, stamp_ns)
+
+
+def read_npy(path: str | Path) -> PointCloud:
+    """``.npy``: an ``(N, 3+)`` array (x, y, z[, intensity]) or a structured one with x, y, z."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"point cloud not found: {path}")
+    try:
+        a = np.load(path, allow_pickle=False)
+    except ValueError as exc:
+        raise ValueError(f"{path}: cannot read .npy: {exc}") from exc
+    if a.dtype.names:
+        for f in ("x", "y", "z"):
+            if f not in a.dtype.names:
+                raise ValueError(f"{path}: structured array has no '{f}' field")
+        a = a.reshape(-1)
+        xyz = np.stack([a["x"], a["y"], a["z"]], axis=1).astype(np.float32)
+        return finite_cloud(_extras_from_struct(a, xyz, None), str(path))
+    if a.ndim != 2 or a.shape[1] < 3:
+        raise ValueError(f"{path}: expected an (N, 3+) array, got shape {a.shape}")
+    inten = a[:, 3].astype(np.float32) if a.shape[1] > 3 else None
+    return finite_cloud(PointCloud(a[:, :3].astype(np.float32), inten), str(path))
+
+
+def read_pointcloud(path: str | Path) -> PointCloud:
+    """Dispatch on the extension: ``.bin`` (KITTI), ``.pcd``, ``.npy``, ``.pcap`` (VLP-16, first
+    full rotation)."""
+    path = Path(path)
+    ext = path.suffix.lower()
+    if ext == ".bin":
+        return read_kitti_bin(path)
+    if ext == ".pcd":
+        return read_pcd(path)
+    if ext == ".npy":
+        return read_npy(path)
+    if ext == ".pcap":
+        from tirdtrack.io.pcap import read_vlp16_pcap
+
+        scans = read_vlp16_pcap(path)
+        if not scans:
+            raise ValueError(f"{path}: no LiDAR scan in the capture")
+        return scans[0]
+    raise ValueError(f"{path}: unknown point-cloud extension '{ext}' (use .bin, .pcd, .npy, .pcap)")
