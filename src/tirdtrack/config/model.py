@@ -9,7 +9,11 @@ single-stream and RGB-D baselines) is a delta over these in ``configs/models/*.y
 
 from __future__ import annotations
 
+import dataclasses
+import typing
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 from tirdtrack.core.modality import InputEncoding
 
@@ -22,6 +26,8 @@ __all__ = [
     "InputEncoding",
     "ModelConfig",
     "TransformerConfig",
+    "model_config_from_dict",
+    "model_config_to_dict",
 ]
 
 #: Backbone trunks ``build_model`` knows (all truncated to stride 16).
@@ -128,3 +134,42 @@ class ModelConfig:
         if self.transformer.dec_layers < 1:
             raise ValueError(f"model.transformer.dec_layers must be >= 1, "
                              f"got {self.transformer.dec_layers}")
+
+
+def model_config_to_dict(cfg: ModelConfig) -> dict[str, Any]:
+    """Plain nested dict (tuples → lists) of a ModelConfig, for YAML / JSON / checkpoints."""
+
+    def plain(value: Any) -> Any:
+        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+            return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+        if isinstance(value, tuple | list):
+            return [plain(v) for v in value]
+        return value
+
+    return plain(cfg)
+
+
+def model_config_from_dict(data: Mapping[str, Any], where: str = "model") -> ModelConfig:
+    """Inverse of ``model_config_to_dict``; missing keys take defaults, unknown keys raise
+    ``ValueError`` naming the key path (e.g. ``model.transformer.d_modle``)."""
+    return _from_dict(ModelConfig, data, where)
+
+
+def _from_dict(cls: type, data: Mapping[str, Any], where: str) -> Any:
+    if not isinstance(data, Mapping):
+        raise ValueError(f"{where}: expected a mapping, got {type(data).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    hints = typing.get_type_hints(cls)
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ValueError(f"{where}: unknown keys {unknown}; valid keys: {sorted(fields)}")
+    kwargs: dict[str, Any] = {}
+    for name, value in data.items():
+        hint = hints[name]
+        if dataclasses.is_dataclass(hint):
+            kwargs[name] = _from_dict(hint, value, f"{where}.{name}")
+        elif typing.get_origin(hint) is tuple:
+            kwargs[name] = tuple(value)
+        else:
+            kwargs[name] = value
+    return cls(**kwargs)

@@ -1,1 +1,34 @@
-"""tirdtrack.models."""
+"""Tracker networks: backbones, adaptation layer, transformer, heads, the one ``TrackerNet`` class,
+its builder, checkpoints, official STARK import and cross-modal weight transfer.
+
+Public entry points: ``build_model(cfg) -> TrackerNet``, ``split_backbone_params(model)``,
+``save_checkpoint`` / ``load_checkpoint`` / ``export_safetensors`` / ``load_safetensors``,
+``load_official_stark(path)``, ``transfer_weights(model, source, ...)``.
+"""
+
+from .build import build_model, split_backbone_params
+from .checkpoint import (
+    export_safetensors,
+    load_checkpoint,
+    load_safetensors,
+    save_checkpoint,
+)
+from .net import TemplateCache, TrackerNet
+from .official import load_official_stark, official_stark_config, to_official_state_dict
+from .transfer import TransferReport, transfer_weights
+
+__all__ = [
+    "TemplateCache",
+    "TrackerNet",
+    "TransferReport",
+    "build_model",
+    "export_safetensors",
+    "load_checkpoint",
+    "load_official_stark",
+    "load_safetensors",
+    "official_stark_config",
+    "save_checkpoint",
+    "split_backbone_params",
+    "to_official_state_dict",
+    "transfer_weights",
+]
