@@ -9,13 +9,13 @@ the rules that produced it. The defaults follow the toolkit each metric is usual
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields, replace
 
 import numpy as np
 
 from .overlap import IOU_KINDS
 
-__all__ = ["DEFAULT_PROTOCOL", "Protocol"]
+__all__ = ["DEFAULT_PROTOCOL", "Protocol", "protocol_with_overrides"]
 
 
 @dataclass(frozen=True)
@@ -131,3 +131,42 @@ class Protocol:
 
 
 DEFAULT_PROTOCOL = Protocol()
+
+
+def protocol_with_overrides(base: Protocol, items: list[str]) -> Protocol:
+    """Apply ``key=value`` overrides (``--set`` on the command line), typed by the field's default.
+
+    Booleans accept ``true/false/1/0/yes/no``; tuple fields take comma-separated numbers.
+
+    Raises:
+        ValueError: an unknown key (the valid ones are listed) or a value of the wrong type.
+    """
+    by_name = {f.name: f for f in fields(Protocol)}
+    changes: dict[str, object] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        key = key.strip()
+        if not sep or key not in by_name:
+            raise ValueError(
+                f"protocol override {item!r}: expected key=value with key one of "
+                f"{', '.join(sorted(by_name))}"
+            )
+        current = getattr(base, key)
+        try:
+            if isinstance(current, bool):
+                low = raw.strip().lower()
+                if low not in ("true", "false", "1", "0", "yes", "no"):
+                    raise ValueError(raw)
+                value: object = low in ("true", "1", "yes")
+            elif isinstance(current, int):
+                value = int(raw)
+            elif isinstance(current, tuple):
+                value = tuple(float(v) for v in raw.split(",") if v.strip())
+            else:
+                value = raw.strip()
+        except ValueError:
+            raise ValueError(
+                f"protocol override {item!r}: {raw!r} is not a valid {type(current).__name__}"
+            ) from None
+        changes[key] = value
+    return replace(base, **changes)
