@@ -22,6 +22,7 @@ from tirdtrack import __version__
 #: (command, module, one-line help). Add a line here when a command lands.
 COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("inspect", "tirdtrack.cli.inspect_cmd", "validate a sequence or dataset and summarise it"),
+    ("eval", "tirdtrack.cli.eval_cmd", "score result folders: tables, plots, per-scenario breakdown"),
 )
 
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
