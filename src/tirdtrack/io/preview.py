@@ -65,7 +65,7 @@ def _text(img: np.ndarray, text: str, org: tuple[int, int], scale: float = 0.4) 
 def _scale_bar(width: int, min_m: float, max_m: float) -> np.ndarray:
     """A labelled horizontal colour bar for the depth scale, ``(_BAR_H, width, 3)`` uint8."""
     bar = np.full((_BAR_H, width, 3), 32, dtype=np.uint8)
-    margin = 12
+    margin = min(12, width // 10)
     ramp = np.linspace(min_m, max_m, width - 2 * margin, dtype=np.float32)
     # The ramp's first value may be 0, which colorize_depth reserves for "no return": nudge it.
     ramp = np.maximum(ramp, 1e-3)
@@ -144,9 +144,7 @@ def contact_sheet(
         gap = np.zeros((ph, _GAP, 3), dtype=np.uint8)
         rows.append(np.hstack([left, gap, depth, gap, boxed]))
         rows.append(np.zeros((_GAP, 3 * pw + 2 * _GAP, 3), dtype=np.uint8))
-    bar = np.full((_BAR_H, 3 * pw + 2 * _GAP, 3), 32, dtype=np.uint8)
-    bar[:, pw + _GAP : 2 * pw + _GAP] = _scale_bar(pw, lo, hi)
-    rows.append(bar)
+    rows.append(_scale_bar(3 * pw + 2 * _GAP, lo, hi))
     return np.ascontiguousarray(np.vstack(rows))
 
 
