@@ -1,0 +1,265 @@
+"""The pair dataset: sampled frames → jittered joint crops → augmentation → encoded tensors.
+
+One item is a dict (collated by the default ``DataLoader`` collate into batches)::
+
+    template       {modality: (C, Ht, Wt)} or, with T > 1 templates, (T, C, Ht, Wt) float32
+    template_mask  (Ht, Wt) or (T, Ht, Wt) bool, True = padding
+    search         {modality: (C, Hs, Ws)} float32
+    search_mask    (Hs, Ws) bool
+    search_box     (4,) float32 target x, y, w, h normalised by the search crop side
+                   (may leave [0, 1] when jitter pushes the target out; zeros for negatives)
+    label          () float32, 1 = target present, 0 = negative
+    index          () int64, the sample index within the epoch
+
+All crops of a sample (every template, the search, every modality) use the crop geometry of
+``tirdtrack.core.crop``; one flip decision covers the whole sample so template and search agree.
+Encodings are the model's (``tirdtrack.core.modality``), never per-frame rescaling.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from tirdtrack.config.schema import AugmentConfig, JitterConfig
+from tirdtrack.core.crop import (
+    CropParams,
+    box_to_crop,
+    crop_mask,
+    crop_modalities,
+    crop_params,
+    jitter_box,
+)
+from tirdtrack.core.modality import InputEncoding, encode
+from tirdtrack.core.sequence import Sequence
+
+from .augment import augment_depth, augment_rgb, augment_tir, flip_box_xywh_norm
+from .sampler import PairSampler, SampleSpec, sample_rng
+
+__all__ = ["CropGeometry", "PairDataset", "SampleRejectedError"]
+
+log = logging.getLogger(__name__)
+
+#: Backbone stride: a search crop whose feature-resolution mask is all padding carries no content.
+FEATURE_STRIDE = 16
+
+
+class SampleRejectedError(Exception):
+    """A drawn sample cannot be used (degenerate crop, crop entirely outside the image)."""
+
+
+@dataclass(frozen=True)
+class CropGeometry:
+    """Template/search crop sizes and factors; take them from the model so they always match."""
+
+    template_size: int = 128
+    search_size: int = 320
+    template_factor: float = 2.0
+    search_factor: float = 5.0
+    num_templates: int = 1
+
+    @classmethod
+    def from_model(cls, net: Any) -> CropGeometry:
+        """From a ``TrackerNet`` (or anything with the same attributes)."""
+        return cls(
+            int(net.template_size),
+            int(net.search_size),
+            float(net.template_factor),
+            float(net.search_factor),
+            int(getattr(net, "num_templates", 1)),
+        )
+
+
+@dataclass
+class _Crop:
+    images: dict[str, np.ndarray]
+    mask: np.ndarray
+    params: CropParams
+
+
+class PairDataset(Dataset):
+    """``samples_per_epoch`` pair samples, each deterministic given (seed, epoch, index).
+
+    Args:
+        sampler: draws the frames of each sample.
+        geometry: crop sizes/factors (:meth:`CropGeometry.from_model`).
+        modalities: the model's modalities, in its order.
+        encoding: the model's input encoding.
+        samples_per_epoch: dataset length.
+        seed: base seed; sample ``i`` of epoch ``e`` uses ``(seed, e, i)``.
+        search_jitter, template_jitter: STARK jitter parameters.
+        augment: augmentation settings, ``None`` for none (validation).
+        max_resample: redraws allowed for a rejected sample before failing.
+    """
+
+    def __init__(
+        self,
+        sampler: PairSampler,
+        geometry: CropGeometry,
+        modalities: tuple[str, ...],
+        encoding: InputEncoding,
+        samples_per_epoch: int,
+        seed: int = 0,
+        search_jitter: JitterConfig | None = None,
+        template_jitter: JitterConfig | None = None,
+        augment: AugmentConfig | None = None,
+        max_resample: int = 20,
+    ) -> None:
+        self.sampler = sampler
+        self.geometry = geometry
+        self.modalities = tuple(modalities)
+        self.encoding = encoding
+        self.samples_per_epoch = int(samples_per_epoch)
+        self.seed = int(seed)
+        self.search_jitter = search_jitter or JitterConfig(4.5, 0.5)
+        self.template_jitter = template_jitter or JitterConfig()
+        self.augment = augment
+        self.max_resample = int(max_resample)
+        self.epoch = 0
+        for d in sampler.datasets:
+            for seq in d:
+                missing = [m for m in self.modalities if not seq.has(m)]
+                if missing:
+                    raise ValueError(
+                        f"{seq.path or seq.name}: lacks modalities {missing} the model needs "
+                        f"({list(self.modalities)})"
+                    )
+
+    def set_epoch(self, epoch: int) -> None:
+        """Select the epoch whose samples ``__getitem__`` returns."""
+        self.epoch = int(epoch)
+
+    def __len__(self) -> int:
+        return self.samples_per_epoch
+
+    def __getitem__(self, index: int) -> dict[str, Any]:
+        if not 0 <= index < self.samples_per_epoch:
+            raise IndexError(f"sample {index} out of range 0..{self.samples_per_epoch - 1}")
+        pick = sample_rng(self.seed, self.epoch, index, 0)
+        proc = sample_rng(self.seed, self.epoch, index, 1)
+        last: SampleSpec | None = None
+        for _ in range(self.max_resample + 1):
+            spec = self.sampler.sample(pick)
+            last = spec
+            try:
+                item = self.process(spec, proc)
+            except SampleRejectedError:
+                continue
+            item["index"] = torch.tensor(index, dtype=torch.int64)
+            return item
+        seq = self.sampler.datasets[last.search_dataset][last.search_sequence] if last else None
+        raise RuntimeError(
+            f"sample {index} (epoch {self.epoch}): {self.max_resample + 1} draws rejected in a "
+            f"row (last: {seq.name if seq else '?'} frame {last.search_frame if last else '?'}); "
+            "check the boxes and crop factors"
+        )
+
+    # -- one sample ------------------------------------------------------------------------------
+    def _crop(
+        self,
+        seq: Sequence,
+        frame: int,
+        box_xywh: np.ndarray,
+        jitter: JitterConfig,
+        factor: float,
+        size: int,
+        rng: np.random.Generator,
+    ) -> _Crop:
+        jittered = jitter_box(box_xywh, jitter.center, jitter.scale, rng)
+        try:
+            params = crop_params(jittered, factor, size)
+        except ValueError as exc:
+            raise SampleRejectedError(str(exc)) from exc
+        images = {m: seq.load(m, frame) for m in self.modalities}
+        height, width = next(iter(images.values())).shape[:2]
+        mask = crop_mask(params, width, height)
+        # STARK rejects crops whose padding mask is full at image or feature resolution (the
+        # model downsamples the mask by nearest interpolation, which reads every 16th pixel)
+        if mask.all() or mask[::FEATURE_STRIDE, ::FEATURE_STRIDE].all():
+            raise SampleRejectedError("crop lies outside the image")
+        return _Crop(crop_modalities(images, params), mask, params)
+
+    def _encode(
+        self, crop: _Crop, seq: Sequence, flip: bool, rng: np.random.Generator | None
+    ) -> dict[str, torch.Tensor]:
+        out: dict[str, torch.Tensor] = {}
+        for m in self.modalities:
+            img = crop.images[m]
+            if flip:
+                img = np.ascontiguousarray(img[:, ::-1])
+            if rng is not None and self.augment is not None:
+                if m == "depth":
+                    img = augment_depth(img, self.augment, rng)
+                elif m == "rgb":
+                    img = augment_rgb(img, self.augment, rng)
+            x = encode(m, img, self.encoding, seq.meta.tir)[0]
+            if m == "tir" and rng is not None and self.augment is not None:
+                x = torch.from_numpy(augment_tir(x[0].numpy(), self.augment, rng))[None]
+            out[m] = x
+        return out
+
+    def process(self, spec: SampleSpec, rng: np.random.Generator) -> dict[str, Any]:
+        """Crop, augment and encode the frames of ``spec``; randomness from ``rng``.
+
+        Raises:
+            SampleRejectedError: a crop is degenerate or entirely outside its image.
+        """
+        g = self.geometry
+        seq = self.sampler.datasets[spec.dataset][spec.sequence]
+        templates = [
+            self._crop(
+                seq,
+                t,
+                seq.gt_xywh[t],
+                self.template_jitter,
+                g.template_factor,
+                g.template_size,
+                rng,
+            )
+            for t in spec.templates
+        ]
+        sseq = self.sampler.datasets[spec.search_dataset][spec.search_sequence]
+        search = self._crop(
+            sseq,
+            spec.search_frame,
+            np.asarray(spec.search_box_xywh),
+            self.search_jitter,
+            g.search_factor,
+            g.search_size,
+            rng,
+        )
+        if spec.label > 0:
+            box = box_to_crop(sseq.gt_xywh[spec.search_frame], search.params) / g.search_size
+        else:
+            box = np.zeros(4)
+        aug = self.augment is not None
+        flip = bool(aug and rng.random() < self.augment.flip_prob)  # type: ignore[union-attr]
+        if flip and spec.label > 0:
+            box = flip_box_xywh_norm(box)
+        aug_rng = rng if aug else None
+        enc_t = [self._encode(c, seq, flip, aug_rng) for c in templates]
+        enc_s = self._encode(search, sseq, flip, aug_rng)
+
+        def mask_of(c: _Crop) -> torch.Tensor:
+            m = c.mask[:, ::-1] if flip else c.mask
+            return torch.from_numpy(np.ascontiguousarray(m))
+
+        if g.num_templates > 1:
+            template = {m: torch.stack([e[m] for e in enc_t]) for m in self.modalities}
+            template_mask = torch.stack([mask_of(c) for c in templates])
+        else:
+            template = enc_t[0]
+            template_mask = mask_of(templates[0])
+        return {
+            "template": template,
+            "template_mask": template_mask,
+            "search": enc_s,
+            "search_mask": mask_of(search),
+            "search_box": torch.tensor(box, dtype=torch.float32),
+            "label": torch.tensor(spec.label, dtype=torch.float32),
+        }

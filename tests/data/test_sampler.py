@@ -1,0 +1,58 @@
+"""Pair sampler: gap, visibility, negatives, determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tirdtrack.data import PairSampler, sample_rng, synthetic_sequence
+
+
+def test_positives_are_visible_and_within_gap() -> None:
+    seq = synthetic_sequence(n_frames=60, absent=tuple(range(20, 30)))
+    sampler = PairSampler([[seq]], max_gap=5, num_templates=2)
+    for i in range(300):
+        s = sampler.sample(sample_rng(0, 0, i))
+        assert s.label == 1.0
+        frames = (*s.templates, s.search_frame)
+        assert all(not seq.absent[f] for f in frames)
+        assert abs(s.templates[0] - s.search_frame) <= 5
+        assert abs(s.templates[1] - s.search_frame) <= 5
+        assert s.templates[0] != s.search_frame
+        np.testing.assert_array_equal(s.search_box_xywh, seq.gt_xywh[s.search_frame])
+
+
+def test_negatives_use_absent_frames_or_other_sequences() -> None:
+    with_absent = synthetic_sequence("a", n_frames=30, absent=(3, 4, 5), seed=1)
+    sampler = PairSampler([[with_absent]], negative_prob=1.0)
+    s = sampler.sample(sample_rng(0, 0, 0))
+    assert s.label == 0.0 and s.search_frame in (3, 4, 5)
+    w, h = with_absent.meta.width, with_absent.meta.height
+    # STARK's centre box: W/8 x H/8 at the image centre
+    np.testing.assert_allclose(s.search_box_xywh, [w * 7 / 16, h * 7 / 16, w / 8, h / 8])
+    b = synthetic_sequence("b", n_frames=30, seed=2)
+    c = synthetic_sequence("c", n_frames=30, seed=3)
+    sampler = PairSampler([[b, c]], negative_prob=1.0)
+    for i in range(50):
+        s = sampler.sample(sample_rng(0, 0, i))
+        assert s.label == 0.0 and s.search_sequence != s.sequence
+    with pytest.raises(ValueError, match="second sequence"):
+        PairSampler([[b]], negative_prob=1.0).sample(sample_rng(0, 0, 0))
+
+
+def test_dataset_weights_and_determinism() -> None:
+    d1 = [synthetic_sequence("x", seed=4)]
+    d2 = [synthetic_sequence("y", seed=5)]
+    sampler = PairSampler([d1, d2], weights=[3.0, 1.0])
+    picks = [sampler.sample(sample_rng(1, 0, i)).dataset for i in range(4000)]
+    assert np.mean(np.asarray(picks) == 0) == pytest.approx(0.75, abs=0.03)
+    assert sampler.sample(sample_rng(1, 2, 3)) == sampler.sample(sample_rng(1, 2, 3))
+    assert sampler.sample(sample_rng(1, 2, 3)) != sampler.sample(sample_rng(1, 3, 3))
+
+
+def test_ineligible_sequences_rejected() -> None:
+    empty = synthetic_sequence(n_frames=5, absent=(0, 1, 2, 3))
+    with pytest.raises(ValueError, match="visible frames"):
+        PairSampler([[empty]], min_visible=2)
+    with pytest.raises(ValueError, match="weight"):
+        PairSampler([[synthetic_sequence()]], weights=[0.0])
