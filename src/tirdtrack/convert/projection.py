@@ -24,6 +24,7 @@ With a zero baseline it removes nothing.
 
 from __future__ import annotations
 
+import functools
 import logging
 from dataclasses import dataclass
 
@@ -76,7 +77,10 @@ def _as_points(points_lidar: np.ndarray) -> np.ndarray:
     p = np.asarray(points_lidar)
     if p.ndim != 2 or p.shape[1] < 3:
         raise ValueError(f"points_lidar: expected an (N, 3+) array, got shape {p.shape}")
-    xyz = p[:, :3].astype(np.float64, copy=False)
+    # float32 is exact to < 0.01 mm at 100 m and halves the memory traffic of a sweep.
+    xyz = np.ascontiguousarray(p[:, :3], dtype=np.float32)
+    if np.isfinite(xyz.sum()):
+        return xyz  # fast path: a NaN/inf anywhere would make the sum non-finite
     bad = ~np.isfinite(xyz).all(axis=1)
     if bad.any():
         first = int(np.flatnonzero(bad)[0])
@@ -87,10 +91,12 @@ def _as_points(points_lidar: np.ndarray) -> np.ndarray:
     return xyz
 
 
+@functools.lru_cache(maxsize=32)
 def _normalised_bounds(camera: PinholeCamera) -> tuple[float, float, float, float]:
     """Undistorted normalised-coordinate box that maps into the image (plus a 10 % margin).
 
-    The polynomial distortion model is only valid near the image: far off-axis points can fold back
+    Points outside it cannot land in the image, so they are culled before the per-point work. The
+    polynomial distortion model is only valid near the image: far off-axis points can fold back
     into the frame (a known trap of ``cv2.projectPoints``), so points outside this box are dropped
     before distortion is applied.
     """
@@ -135,18 +141,25 @@ def project_points(
         ValueError: wrong shape or non-finite coordinates.
     """
     xyz = _as_points(points_lidar)
-    rng = np.sqrt(np.einsum("ij,ij->i", xyz, xyz))
-    keep = np.flatnonzero((rng >= min_range_m) & (rng <= max_range_m))
-    p = xyz[keep] @ T_cam_lidar.R.T + T_cam_lidar.t
-    z = p[:, 2]
-    front = z > 1e-3
-    keep, p, z = keep[front], p[front], z[front]
-    xn = p[:, 0] / z
-    yn = p[:, 1] / z
+    R = T_cam_lidar.R.astype(np.float32)
+    t = T_cam_lidar.t.astype(np.float32)
+    # Cull cheaply first: camera z needs one dot product per point, and a full sweep has ~7x more
+    # points than a 50° camera sees.
+    z_all = xyz @ R[2] + t[2]
+    keep = np.flatnonzero(z_all > 1e-3)
+    z = z_all[keep]
+    # np.take is several times faster than fancy indexing for selecting (N, 3) rows.
+    q = np.take(xyz, keep, axis=0)
+    xn = (q @ R[0] + t[0]) / z
+    yn = (q @ R[1] + t[1]) / z
+    x0, x1, y0, y1 = _normalised_bounds(camera)
+    ok = np.flatnonzero((xn >= x0) & (xn <= x1) & (yn >= y0) & (yn <= y1))
+    keep, z, xn, yn = keep[ok], z[ok], xn[ok], yn[ok]
+    q = np.take(q, ok, axis=0)
+    r2 = np.einsum("ij,ij->i", q, q)
+    ok = np.flatnonzero((r2 >= min_range_m**2) & (r2 <= max_range_m**2))
+    keep, z, xn, yn = keep[ok], z[ok], xn[ok], yn[ok]
     if camera.has_distortion:
-        x0, x1, y0, y1 = _normalised_bounds(camera)
-        ok = (xn >= x0) & (xn <= x1) & (yn >= y0) & (yn <= y1)
-        keep, z, xn, yn = keep[ok], z[ok], xn[ok], yn[ok]
         xn, yn = camera.distort_normalized(xn, yn)
     # OpenCV convention: pixel i's centre is at u = i, so the containing pixel is floor(u + 0.5).
     col = np.floor(camera.fx * xn + camera.cx + 0.5).astype(np.int64)

@@ -1,0 +1,203 @@
+"""Sparse 16-beam LiDAR depth → dense depth, metric throughout (never rescaled per frame).
+
+Two morphological pipelines in the style of IP-Basic (Ku et al., CRV 2018, ``fill_in_fast``; the
+reference lidar-and-sensors.md §3.1 describes it, this is our own implementation of that
+description):
+
+* :func:`ip_basic_fast` — the **baseline**, IP-Basic's default KITTI kernels: invert, 5×5 diamond
+  dilation, 5×5 close, 7×7 fill of empty pixels, extrapolate each column's top value upwards,
+  31×31 fill, 5×5 median, 5×5 Gaussian on valid pixels, re-invert.
+* :func:`complete_depth` — kernels shaped for a 16-beam sensor. A VLP-16's scanlines are 2° apart,
+  ≈10 px at 256×192 (§3.3), against 4–6 px for KITTI's 64 beams, so 5-px-tall kernels leave the
+  gaps between scanlines to the crude large fills. Here the dilation and closing kernels are
+  ``beam_gap + 1`` pixels tall (each scanline's value reaches half-way to the next, where the one
+  from the other side takes over: near surfaces win ties because depth is inverted) and narrow
+  (points are ≈1 px apart along a scanline). Rows below the lowest scanline, which a 30° LiDAR
+  never reaches in a 38° camera, are extrapolated in *inverse* depth from the two lowest valid
+  samples of each column: on a flat floor ``1/Z`` is linear in the image row, so this is exact
+  there, where copying the last value (IP-Basic) overestimates depth. Rows above the top scanline
+  copy the column's top value (walls: constant depth for a fronto-parallel wall).
+
+Both return ``(H, W)`` float32 metres with 0 where no estimate exists (e.g. a column with no point).
+:func:`sparse_with_mask` gives the alternative output: the sparse map and its validity mask.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from tirdtrack.core.camera import PinholeCamera
+
+__all__ = [
+    "beam_gap_px",
+    "complete_depth",
+    "ip_basic_fast",
+    "sparse_with_mask",
+]
+
+#: IP-Basic's inversion constant (metres): inverted value = MAX_DEPTH_M − depth, so a grey-level
+#: dilation (max filter) prefers the *nearest* surface.
+MAX_DEPTH_M = 100.0
+_VALID_M = 0.1
+
+_DIAMOND_5 = np.array(
+    [
+        [0, 0, 1, 0, 0],
+        [0, 1, 1, 1, 0],
+        [1, 1, 1, 1, 1],
+        [0, 1, 1, 1, 0],
+        [0, 0, 1, 0, 0],
+    ],
+    dtype=np.uint8,
+)
+
+
+def beam_gap_px(camera: PinholeCamera, beam_spacing_deg: float = 2.0) -> float:
+    """Vertical pixel distance between adjacent scanlines at the image centre.
+
+    VLP-16: 2.0°; Puck Hi-Res: 1.33° (reference §1.1). At 256×192 with fy ≈ 274.5: ≈9.6 px.
+    """
+    return float(camera.fy * math.tan(math.radians(beam_spacing_deg)))
+
+
+def sparse_with_mask(depth_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The sparse map unchanged (float32 metres) and its validity mask ``(H, W)`` bool."""
+    d = np.asarray(depth_m, dtype=np.float32)
+    return d, d > 0
+
+
+def _check(depth_m: np.ndarray) -> np.ndarray:
+    d = np.asarray(depth_m, dtype=np.float32)
+    if d.ndim != 2:
+        raise ValueError(f"depth completion: expected an (H, W) map, got shape {d.shape}")
+    if not np.isfinite(d).all():
+        raise ValueError("depth completion: the depth map contains NaN/inf (0 means no return)")
+    if (d > MAX_DEPTH_M).any():
+        raise ValueError(f"depth completion: depths beyond {MAX_DEPTH_M} m are not supported")
+    return d
+
+
+def _invert(d: np.ndarray) -> np.ndarray:
+    return np.where(d > _VALID_M, np.float32(MAX_DEPTH_M) - d, np.float32(0.0))
+
+
+def _reinvert(inv: np.ndarray) -> np.ndarray:
+    return np.where(inv > _VALID_M, np.float32(MAX_DEPTH_M) - inv, np.float32(0.0))
+
+
+def _fill_empty(inv: np.ndarray, kernel: np.ndarray) -> np.ndarray:
+    """Empty pixels take the kernel-window maximum (the nearest surface); others are kept."""
+    return np.where(inv < _VALID_M, cv2.dilate(inv, kernel), inv)
+
+
+def _rows(h: int) -> np.ndarray:
+    return np.arange(h, dtype=np.int16)[:, None]
+
+
+def _extend_top(inv: np.ndarray) -> np.ndarray:
+    """Copy each column's top-most valid value to all rows above it (IP-Basic extrapolation)."""
+    H, W = inv.shape
+    rows = _rows(H)
+    top = np.where(inv > _VALID_M, rows, np.int16(H)).min(axis=0)
+    # Columns with no value get top = H and a fill value of 0, i.e. stay empty.
+    top_val = inv[np.minimum(top, H - 1), np.arange(W)] * (top < H)
+    return np.where(rows < top[None, :], top_val[None, :], inv)
+
+
+def _extend_bottom_inverse_linear(d: np.ndarray, sparse: np.ndarray, min_m: float) -> np.ndarray:
+    """Fill rows below each column's lowest *sparse* sample, linear in ``1/Z`` along the column.
+
+    The slope comes from the two lowest sparse samples of the column when they are at least
+    3 rows apart and ``1/Z`` grows downwards (a floor); otherwise the last value is copied.
+    """
+    H, W = d.shape
+    rows = _rows(H)
+    valid = sparse > 0
+    r1 = np.where(valid, rows, np.int16(-1)).max(axis=0)
+    has = r1 >= 0
+    if not has.any():
+        return d
+    r2 = np.where(valid & (rows < r1[None, :]), rows, np.int16(-1)).max(axis=0)
+    cols = np.arange(W)
+    inv1 = 1.0 / np.maximum(sparse[np.maximum(r1, 0), cols], 1e-3)
+    inv2 = 1.0 / np.maximum(sparse[np.maximum(r2, 0), cols], 1e-3)
+    drow = (r1 - r2).astype(np.float32)
+    slope = np.where((r2 >= 0) & (drow >= 3), (inv1 - inv2) / np.maximum(drow, 1.0), 0.0)
+    slope = np.maximum(slope, 0.0)
+    # Only the block below the highest "lowest sample" needs work.
+    start = int(r1[has].min()) + 1
+    if start >= H:
+        return d
+    sub_rows = rows[start:]
+    ext = 1.0 / (inv1[None, :] + slope[None, :] * (sub_rows - r1[None, :]))
+    ext = np.clip(ext, min_m, MAX_DEPTH_M).astype(np.float32)
+    below = (sub_rows > r1[None, :]) & has[None, :]
+    out = d.copy()
+    out[start:] = np.where(below, ext, d[start:])
+    return out
+
+
+def ip_basic_fast(depth_m: np.ndarray, *, extrapolate: bool = True) -> np.ndarray:
+    """Baseline: IP-Basic ``fill_in_fast`` with its default (KITTI, 64-beam) kernels.
+
+    Args:
+        depth_m: ``(H, W)`` float32 metres, 0 = no return.
+        extrapolate: extend column tops upwards and fill the rest with a 31×31 dilation.
+
+    Returns:
+        ``(H, W)`` float32 metres, 0 where nothing could be filled.
+    """
+    inv = _invert(_check(depth_m))
+    inv = cv2.dilate(inv, _DIAMOND_5)
+    inv = cv2.morphologyEx(inv, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))
+    inv = _fill_empty(inv, np.ones((7, 7), np.uint8))
+    if extrapolate:
+        inv = _extend_top(inv)
+        inv = _fill_empty(inv, np.ones((31, 31), np.uint8))
+    inv = cv2.medianBlur(inv, 5)
+    inv = np.where(inv > _VALID_M, cv2.GaussianBlur(inv, (5, 5), 0), inv)
+    return _reinvert(inv)
+
+
+def complete_depth(
+    depth_m: np.ndarray,
+    *,
+    beam_gap: float = 10.0,
+    width_px: int = 3,
+    extrapolate: bool = True,
+    smooth: bool = False,
+    min_depth_m: float = 0.5,
+) -> np.ndarray:
+    """Dense depth from a sparse 16-beam map (module docstring).
+
+    Args:
+        depth_m: ``(H, W)`` float32 metres, 0 = no return.
+        beam_gap: pixel spacing between scanlines (:func:`beam_gap_px`); sets kernel heights.
+        width_px: dilation/close kernel width (odd), ≈ 2–3× the point spacing along a scanline.
+        extrapolate: fill the rows above the top and below the bottom scanline.
+        smooth: 5×5 median on the filled map (removes single-pixel outliers from the fills).
+        min_depth_m: lower clip for the floor extrapolation.
+
+    Returns:
+        ``(H, W)`` float32 metres, 0 where nothing could be filled.
+    """
+    d = _check(depth_m)
+    kh = 2 * math.ceil(beam_gap / 2.0) + 1
+    kw = max(1, int(width_px) | 1)
+    inv = _invert(d)
+    inv = cv2.dilate(inv, np.ones((kh, kw), np.uint8))
+    inv = cv2.morphologyEx(inv, cv2.MORPH_CLOSE, np.ones((kh, kw + 2), np.uint8))
+    inv = _fill_empty(inv, np.ones((kh + 4, 2 * kw + 3), np.uint8))
+    if smooth:
+        inv = cv2.medianBlur(inv, 5)
+    if extrapolate:
+        inv = _extend_top(inv)
+    out = _reinvert(inv)
+    if extrapolate:
+        out = _extend_bottom_inverse_linear(out, d, min_depth_m)
+        if not out.all():
+            out = _reinvert(_fill_empty(_invert(out), np.ones((31, 31), np.uint8)))
+    return out
