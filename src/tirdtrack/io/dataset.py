@@ -209,7 +209,8 @@ def summarize_sequence(seq: Sequence, n_sample: int = 8) -> SequenceSummary:
     idx = sample_indices(len(seq), n_sample)
     fill = None
     if seq.has("depth") and idx.size:
-        fill = float(np.mean([np.count_nonzero(seq.load("depth", int(i))) for i in idx]))
+        counts = [np.count_nonzero(np.asarray(seq.load("depth", int(i)))) for i in idx]
+        fill = float(np.mean(counts))
         fill /= seq.meta.width * seq.meta.height
     present = seq.gt_xywh[~seq.absent]
     wh_min = wh_max = None

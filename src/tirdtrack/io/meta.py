@@ -240,7 +240,8 @@ def read_meta(path: str | Path) -> MetaFile:
             where, f"'modalities' must be a list of distinct names from {MODALITIES}, got {mods!r}"
         )
     pf = d.get("per_frame")
-    pf_file, pf_keys = None, ()
+    pf_file: str | None = None
+    pf_keys: tuple[str, ...] = ()
     if pf is not None:
         _check_keys(f"{where}: 'per_frame'", pf, ("file", "arrays"))
         if not isinstance(pf.get("file"), str) or not isinstance(pf.get("arrays"), list):

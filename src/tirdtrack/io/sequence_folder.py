@@ -249,12 +249,13 @@ def write_sequence(
             )
     out.mkdir(parents=True, exist_ok=True)
     write_groundtruth(out / GROUNDTRUTH_FILE, gt)
-    tir_dtype = None if meta.tir is None else (np.uint8 if meta.tir.bit_depth == 8 else np.uint16)
+    tir_bits = 16 if meta.tir is None else meta.tir.bit_depth
+    tir_dtype = np.dtype(np.uint8 if tir_bits == 8 else np.uint16)
     for m in modalities:
         folder = out / m
         folder.mkdir(exist_ok=True)
         count = 0
-        for i, frame in enumerate(streams[m]):
+        for i, frame in enumerate(streams[m] or ()):
             if i >= n:
                 raise ValueError(f"write_sequence {meta.name}: more than {n} {m} frames given")
             arr = np.asarray(frame)
@@ -262,7 +263,7 @@ def write_sequence(
             if m == "tir" and arr.dtype != tir_dtype:
                 raise ValueError(
                     f"write_sequence {meta.name}: tir frame {i} is {arr.dtype}, meta declares "
-                    f"{meta.tir.bit_depth}-bit ({np.dtype(tir_dtype).name})"
+                    f"{tir_bits}-bit ({tir_dtype.name})"
                 )
             if m == "rgb" and arr.dtype != np.uint8:
                 raise ValueError(
@@ -275,7 +276,8 @@ def write_sequence(
         if count != n:
             raise ValueError(f"write_sequence {meta.name}: {count} {m} frames given for {n} frames")
     if arrays:
-        np.savez(out / PER_FRAME_FILE, **arrays)
+        with open(out / PER_FRAME_FILE, "wb") as f:
+            np.savez(f, **arrays)  # type: ignore[arg-type]
     # meta.json last: a folder without it is recognisably an unfinished write.
     write_meta(out / META_FILE, meta, modalities, tuple(arrays))
     return out
