@@ -236,3 +236,14 @@ def test_larger_depth_scale_holds_far_ranges(tmp_path: Path) -> None:
     p = write_sequence(tmp_path / "s", tiny_meta(depth_scale_m=0.002), d["gt_xywh"], d["tir"], far)
     seq = read_sequence(p)
     assert seq.load("depth", 0)[0, 0] == np.float32(100.004)  # 50002 × 2 mm
+
+
+def test_depth_to_metres_is_the_nearest_float32() -> None:
+    from tirdtrack.io.sequence_folder import depth_to_metres
+
+    raw = np.arange(65536, dtype=np.uint16).reshape(256, 256)
+    # Nearest float32 to k mm, via the float64 quotient (exact to well below float32 precision).
+    expected = (np.arange(65536) / 1000.0).astype(np.float32).reshape(256, 256)
+    np.testing.assert_array_equal(depth_to_metres(raw, 0.001), expected)
+    assert depth_to_metres(np.array([[3]], dtype=np.uint16), 0.00025)[0, 0] == np.float32(0.00075)
+    assert depth_to_metres(np.array([[7]], dtype=np.uint16), 0.003)[0, 0] == np.float32(0.021)

@@ -30,7 +30,7 @@ from tirdtrack.core.sequence import Sequence, SequenceMeta, TirEncoding
 
 from . import DatasetError
 from .images import IMAGE_SUFFIXES, read_image
-from .sequence_folder import read_groundtruth
+from .sequence_folder import depth_to_metres, read_groundtruth
 
 __all__ = ["read_depthtrack", "read_got10k", "read_lsotb", "read_rgbt234"]
 
@@ -117,7 +117,7 @@ class _ForeignLoader:
                 raise DatasetError(
                     f"{path}: depth frame {index} is {img.dtype}, expected uint16 millimetres"
                 )
-            return (img * 0.001).astype(np.float32)
+            return depth_to_metres(img, 0.001)
         return img
 
 

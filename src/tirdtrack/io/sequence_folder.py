@@ -35,6 +35,7 @@ from .meta import META_FILE, PER_FRAME_FILE, read_meta, write_meta
 
 __all__ = [
     "GROUNDTRUTH_FILE",
+    "depth_to_metres",
     "frame_name",
     "read_groundtruth",
     "read_sequence",
@@ -201,6 +202,8 @@ def write_sequence(
     depth_m: Iterable[np.ndarray] | None = None,
     rgb: Iterable[np.ndarray] | None = None,
     per_frame: Mapping[str, np.ndarray] | None = None,
+    *,
+    png_compression: int = 1,
 ) -> Path:
     """Write a sequence folder that :func:`read_sequence` reads back exactly.
 
@@ -214,6 +217,8 @@ def write_sequence(
             ``round(depth_m / meta.depth_scale_m)``, so depth is quantised to the scale (1 mm).
         rgb: ``N`` arrays ``(H, W, 3)`` uint8, RGB order, co-registered to the thermal image.
         per_frame: named arrays with first axis ``N`` (stored in ``per_frame.npz``, dtype kept).
+        png_compression: zlib level 0–9 of the PNGs. Noisy raw thermal barely compresses: level 0
+            makes files ~1.5× larger but decodes ~4× faster (``docs/dataset-format.md``).
 
     Returns:
         ``out_dir`` as a ``Path``.
@@ -271,7 +276,7 @@ def write_sequence(
                 )
             if m == "depth":
                 arr = _encode_depth(arr, i, meta)
-            write_image(folder / frame_name(i), arr)
+            write_image(folder / frame_name(i), arr, png_compression)
             count += 1
         if count != n:
             raise ValueError(f"write_sequence {meta.name}: {count} {m} frames given for {n} frames")
@@ -344,9 +349,19 @@ class _FrameLoader:
     def __call__(self, index: int) -> np.ndarray:
         img = self.raw(index)
         if self.modality == "depth":
-            # float64 product then float32, so mm values come back as the nearest float32 metres.
-            return (img * self.scale).astype(np.float32)
+            return depth_to_metres(img, self.scale)
         return img
+
+
+def depth_to_metres(raw: np.ndarray, scale_m: float = 0.001) -> np.ndarray:
+    """uint16 depth in units of ``scale_m`` → same-shape float32 metres (0 stays 0 = no return)."""
+    inv = 1.0 / scale_m
+    k = round(inv)
+    if abs(inv - k) < 1e-9 * inv:
+        # Scale 1/k (mm: k = 1000): float32 division by k is correctly rounded, so each value is
+        # the float32 nearest the true metres, and it is ~3x faster than a float64 product.
+        return raw.astype(np.float32) / np.float32(k)
+    return (raw * scale_m).astype(np.float32)
 
 
 def read_sequence(path: str | Path, check_all_frames: bool = False) -> Sequence:
