@@ -1,0 +1,325 @@
+"""Articulated walkers: body shape, clothing temperatures, paths, a gait cycle, turning and sitting.
+
+A person is 15 primitives (head, neck, torso, pelvis, upper/lower arms, thighs, shins, feet) posed
+from a few joint angles. The walking gait is driven by the distance travelled (phase
+``2π·s / stride``), so a standing person does not swing their legs; its amplitude scales with
+speed. Turning follows the direction of motion, smoothed over about half a second, which also
+makes a reversal look like turning on the spot. Sitting blends the hip and knee angles to 90° and
+lowers the pelvis to seat height.
+
+World frame: x, y on the floor, z up, metres. Body frame: x forward, y left, z up.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .raycast import Capsule, Ellipsoid, Primitive
+
+__all__ = [
+    "N_PARTS",
+    "PARTS",
+    "Person",
+    "PersonSpec",
+    "Pose",
+    "Trajectory",
+    "random_person",
+]
+
+PARTS = (
+    "head",
+    "neck",
+    "torso",
+    "pelvis",
+    "upper_arm_l",
+    "upper_arm_r",
+    "fore_arm_l",
+    "fore_arm_r",
+    "thigh_l",
+    "thigh_r",
+    "shin_l",
+    "shin_r",
+    "foot_l",
+    "foot_r",
+)
+N_PARTS = len(PARTS)
+HEAD = 0
+
+
+@dataclass(frozen=True)
+class PersonSpec:
+    """Body and thermal appearance of one person.
+
+    Temperatures are surface temperatures in °C (what the camera sees before emissivity): skin of
+    the face and hands, hair, and the outer surface of clothing, which sits between skin and room
+    temperature according to its insulation.
+    """
+
+    height_m: float = 1.75
+    width_scale: float = 1.0
+    face_c: float = 34.5
+    hair_c: float = 29.0
+    neck_c: float = 34.0
+    upper_c: float = 29.0
+    lower_c: float = 27.5
+    forearm_c: float = 29.0
+    shoes_c: float = 25.0
+    skin_emissivity: float = 0.98
+    cloth_emissivity: float = 0.95
+    reflectivity: float = 0.35
+    rgb_upper: tuple[float, float, float] = (0.2, 0.3, 0.6)
+    rgb_lower: tuple[float, float, float] = (0.15, 0.15, 0.2)
+    rgb_skin: tuple[float, float, float] = (0.8, 0.6, 0.5)
+
+    def part_temps_c(self) -> np.ndarray:
+        """``(N_PARTS,)`` float32 surface temperature per part (head: the face value)."""
+        u, lo = self.upper_c, self.lower_c
+        return np.array(
+            [
+                self.face_c,
+                self.neck_c,
+                u,
+                lo,
+                u,
+                u,
+                self.forearm_c,
+                self.forearm_c,
+                lo,
+                lo,
+                lo,
+                lo,
+                self.shoes_c,
+                self.shoes_c,
+            ],
+            dtype=np.float32,
+        )
+
+    def part_emissivity(self) -> np.ndarray:
+        e = np.full(N_PARTS, self.cloth_emissivity, dtype=np.float32)
+        e[[0, 1]] = self.skin_emissivity
+        if self.forearm_c > self.upper_c:  # bare forearms (short sleeves)
+            e[[6, 7]] = self.skin_emissivity
+        return e
+
+    def part_rgb(self) -> np.ndarray:
+        rgb = np.array([self.rgb_upper] * N_PARTS, dtype=np.float32)
+        rgb[[0, 1]] = self.rgb_skin
+        rgb[[3, 8, 9, 10, 11]] = self.rgb_lower
+        rgb[[12, 13]] = (0.1, 0.1, 0.1)
+        if self.forearm_c > self.upper_c:
+            rgb[[6, 7]] = self.rgb_skin
+        return rgb
+
+
+def random_person(
+    rng: np.random.Generator, ambient_c: float, insulation: float | None = None
+) -> PersonSpec:
+    """A plausible adult at room temperature ``ambient_c``.
+
+    Clothing surface temperature is ``T_amb + k·(T_skin − T_amb)`` with ``k`` from 0.15 (an
+    insulating jacket) to 0.6 (a thin shirt); ``insulation`` (0..1) fixes it, else it is random.
+    """
+    skin = float(rng.uniform(33.0, 34.5)) + max(0.0, ambient_c - 26.0) * 0.25
+    ins = float(rng.uniform(0.0, 1.0)) if insulation is None else insulation
+    k_upper = 0.6 - 0.45 * ins
+    k_lower = k_upper * float(rng.uniform(0.7, 0.95))
+    short_sleeves = bool(rng.random() < 0.35 * (1 - ins))
+    upper = ambient_c + k_upper * (skin - ambient_c)
+    forearm = skin - 1.0 if short_sleeves else ambient_c + 0.9 * k_upper * (skin - ambient_c)
+    cloth = rng.uniform(0.05, 0.8, size=3)
+    return PersonSpec(
+        height_m=float(rng.uniform(1.55, 1.95)),
+        width_scale=float(rng.uniform(0.85, 1.2)),
+        face_c=skin + float(rng.uniform(0.3, 1.2)),
+        hair_c=ambient_c + float(rng.uniform(0.35, 0.6)) * (skin - ambient_c),
+        neck_c=skin,
+        upper_c=float(upper),
+        lower_c=float(ambient_c + k_lower * (skin - ambient_c)),
+        forearm_c=float(forearm),
+        shoes_c=ambient_c + float(rng.uniform(0.5, 2.5)),
+        reflectivity=float(rng.uniform(0.2, 0.6)),
+        rgb_upper=tuple(float(c) for c in cloth),
+        rgb_lower=tuple(float(c) for c in rng.uniform(0.05, 0.5, size=3)),
+        rgb_skin=tuple(float(c) for c in np.array([0.85, 0.65, 0.55]) * rng.uniform(0.4, 1.0)),
+    )
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A person's state at one instant: floor position, heading, gait phase, speed, sitting."""
+
+    x: float
+    y: float
+    yaw: float
+    phase: float
+    speed: float
+    sit: float
+
+
+@dataclass
+class Trajectory:
+    """Path through waypoints ``(t_s, x, y)`` (linear between them) plus sitting intervals.
+
+    Heading follows the velocity, is held while standing, and is smoothed over ``turn_s``.
+    ``sit_intervals`` are ``(t_start, t_end)`` spans during which the person sits (the path should
+    be stationary there); the transition takes ``sit_ramp_s``.
+    """
+
+    waypoints: np.ndarray
+    sit_intervals: tuple[tuple[float, float], ...] = ()
+    initial_yaw: float | None = None
+    turn_s: float = 0.5
+    sit_ramp_s: float = 1.2
+    stride_m: float = 1.4
+    _dense: dict = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        wp = np.asarray(self.waypoints, dtype=np.float64).reshape(-1, 3)
+        if np.any(np.diff(wp[:, 0]) <= 0):
+            raise ValueError("trajectory: waypoint times must increase")
+        self.waypoints = wp
+        dt = 0.01
+        t = np.arange(wp[0, 0], wp[-1, 0] + dt, dt)
+        x = np.interp(t, wp[:, 0], wp[:, 1])
+        y = np.interp(t, wp[:, 0], wp[:, 2])
+        vx, vy = np.gradient(x, dt), np.gradient(y, dt)
+        speed = np.hypot(vx, vy)
+        moving = speed > 0.05
+        yaw = np.arctan2(vy, vx)
+        first = self.initial_yaw
+        if first is None:
+            first = float(yaw[np.argmax(moving)]) if moving.any() else 0.0
+        # Hold the last heading while standing, then unwrap and smooth (a turn takes turn_s).
+        idx = np.where(moving, np.arange(len(t)), -1)
+        idx = np.maximum.accumulate(idx)
+        held = np.where(idx >= 0, yaw[np.maximum(idx, 0)], first)
+        held = np.unwrap(held)
+        k = max(1, int(self.turn_s / dt))
+        pad = np.concatenate([np.full(k, held[0]), held, np.full(k, held[-1])])
+        kernel = np.ones(2 * k + 1) / (2 * k + 1)
+        smooth = np.convolve(pad, kernel, mode="valid")
+        dist = np.concatenate([[0.0], np.cumsum(speed[1:] * dt)])
+        self._dense = {"t": t, "x": x, "y": y, "yaw": smooth, "speed": speed, "dist": dist}
+
+    @property
+    def t_end(self) -> float:
+        return float(self.waypoints[-1, 0])
+
+    def pose(self, t_s: float) -> Pose:
+        d = self._dense
+        tt = d["t"]
+        sit = 0.0
+        for a, b in self.sit_intervals:
+            r = self.sit_ramp_s
+            sit = max(sit, float(np.clip(min((t_s - a) / r, (b - t_s) / r), 0.0, 1.0)))
+        dist = float(np.interp(t_s, tt, d["dist"]))
+        return Pose(
+            x=float(np.interp(t_s, tt, d["x"])),
+            y=float(np.interp(t_s, tt, d["y"])),
+            yaw=float(np.interp(t_s, tt, d["yaw"])),
+            phase=2 * np.pi * dist / self.stride_m,
+            speed=float(np.interp(t_s, tt, d["speed"])),
+            sit=sit,
+        )
+
+
+def _rot_z(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _limb(start: np.ndarray, angle: float, length: float) -> np.ndarray:
+    """End of a limb of ``length`` hanging from ``start``, swung by ``angle`` (forward > 0)."""
+    return start + length * np.array([np.sin(angle), 0.0, -np.cos(angle)])
+
+
+@dataclass(frozen=True)
+class Person:
+    """A person walking along a trajectory: ``primitives(t)`` gives the posed body."""
+
+    spec: PersonSpec
+    trajectory: Trajectory
+
+    def primitives(self, t_s: float) -> tuple[list[Primitive], Pose]:
+        """The ``N_PARTS`` world-frame primitives (order of :data:`PARTS`) and the pose."""
+        p = self.trajectory.pose(t_s)
+        s = self.spec
+        h, w = s.height_m, s.width_scale
+        k = h / 1.75  # body proportions scale with height, girth with width_scale too
+        a = float(np.clip(p.speed / 1.2, 0.0, 1.0)) * (1 - p.sit)
+        ph = p.phase
+        hip_swing = np.deg2rad(24) * a * np.sin(ph)
+        knee = np.deg2rad(5) + np.deg2rad(38) * a * np.maximum(0, np.sin(ph + 1.3))
+        knee_r = np.deg2rad(5) + np.deg2rad(38) * a * np.maximum(0, np.sin(ph + 1.3 + np.pi))
+        sit90 = np.pi / 2 * p.sit
+        hip_l, hip_r = hip_swing + sit90, -hip_swing + sit90
+        knee_l, knee_r = knee * (1 - p.sit) + sit90, knee_r * (1 - p.sit) + sit90
+        arm = np.deg2rad(18) * a * np.sin(ph)
+        elbow = np.deg2rad(15 + 10 * a) * (1 - p.sit) + np.deg2rad(70) * p.sit
+
+        hip_z = 0.53 * h * (1 - p.sit) + 0.50 * p.sit
+        thigh, shin = 0.245 * h, 0.245 * h
+        pelvis = np.array([0.0, 0.0, hip_z])
+        torso_c = pelvis + np.array([-0.02 * p.sit, 0.0, 0.15 * h])
+        shoulder_z = hip_z + 0.29 * h
+        neck0 = np.array([0.0, 0.0, shoulder_z])
+        head_c = np.array([0.01 * h, 0.0, shoulder_z + 0.115 * h])
+        hy, sy = 0.052 * h * w, 0.105 * h * w
+
+        joints: list[tuple[str, np.ndarray, np.ndarray, float]] = []
+        for side, sign, hip_a, knee_a, arm_a in (
+            ("l", 1, hip_l, knee_l, arm),
+            ("r", -1, hip_r, knee_r, -arm),
+        ):
+            hj = np.array([0.0, sign * hy, hip_z])
+            kn = _limb(hj, hip_a, thigh)
+            an = _limb(kn, hip_a - knee_a, shin)
+            sh = np.array([0.0, sign * sy, shoulder_z])
+            el = _limb(sh, -arm_a, 0.186 * h)
+            wr = _limb(el, -arm_a + elbow, 0.2 * h)
+            joints += [
+                (f"thigh_{side}", hj, kn, 0.072 * k * w),
+                (f"shin_{side}", kn, an, 0.05 * k * w),
+                (f"upper_arm_{side}", sh, el, 0.045 * k * w),
+                (f"fore_arm_{side}", el, wr, 0.037 * k * w),
+            ]
+            joints.append((f"foot_{side}", an, an, 0.0))
+        limbs = {name: (j0, j1, r) for name, j0, j1, r in joints}
+
+        R = _rot_z(p.yaw)
+        origin = np.array([p.x, p.y, 0.0])
+
+        def world(v: np.ndarray) -> tuple[float, float, float]:
+            return tuple(float(c) for c in R @ v + origin)
+
+        prims: list[Primitive] = []
+        for name in PARTS:
+            if name == "head":
+                prims.append(Ellipsoid(world(head_c), R, (0.1 * k, 0.078 * k, 0.118 * k)))
+            elif name == "neck":
+                top = neck0 + np.array([0.0, 0.0, 0.06 * h])
+                prims.append(Capsule(world(neck0 - [0, 0, 0.02 * h]), world(top), 0.05 * k))
+            elif name == "torso":
+                prims.append(Ellipsoid(world(torso_c), R, (0.115 * k * w, 0.175 * k * w, 0.19 * h)))
+            elif name == "pelvis":
+                prims.append(
+                    Ellipsoid(
+                        world([*pelvis, 0, 0, 0.01 * h]), R, (0.11 * k * w, 0.165 * k * w, 0.09 * h)
+                    )
+                )
+            elif name.startswith("foot"):
+                an = limbs[name][0]
+                c = an + np.array([0.05 * k, 0.0, -0.035 * k])
+                prims.append(Ellipsoid(world(c), R, (0.12 * k, 0.05 * k, 0.04 * k)))
+            else:
+                j0, j1, r = limbs[name]
+                prims.append(Capsule(world(j0), world(j1), r))
+        return prims, p
+
+    def head_is_hair(self, pose: Pose, hit_xyz: np.ndarray, head: Ellipsoid) -> np.ndarray:
+        """For hit points ``(M, 3)`` on the head: True where hair covers it (back and top)."""
+        local = (hit_xyz - np.asarray(head.center)) @ np.asarray(head.R)
+        local /= np.asarray(head.semi_axes)
+        return (local[:, 0] < -0.15) | (local[:, 2] > 0.55)

@@ -1,0 +1,148 @@
+"""Thermal radiometry and the microbolometer model: temperature → radiance → raw counts → AGC.
+
+Scene radiance per pixel is ``L = ε·L_b(T) + (1 − ε)·L_b(T_refl)``: emitted plus the reflected
+ambient (an opaque grey body, Kirchhoff ``ρ = 1 − ε``), with ``L_b`` the blackbody radiance
+integrated over the 7.5–14 µm band of the paper's camera (Planck's law, tabulated once).
+
+The sensor then applies, in radiance (where optics act): a Gaussian point-spread function and a
+radial vignetting gain; the result is converted back to the *apparent* (brightness) temperature,
+where the detector's residual fixed-pattern offsets (per pixel and per column, after the camera's
+shutter non-uniformity correction) and temporal noise at the NETD are added. Raw counts follow the
+radiometric "TLinear" convention of FLIR Lepton/Boson cores — counts are the apparent temperature
+in centikelvin — so ``temp_c = counts · 0.01 − 273.15`` holds exactly (a documented linearisation;
+the Pocket2's own raw counts are not published, lidar-and-sensors.md §1.2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import cv2
+import numpy as np
+
+from tirdtrack.core.sequence import TirEncoding
+
+__all__ = [
+    "COUNTS_TO_C_GAIN",
+    "COUNTS_TO_C_OFFSET",
+    "AgcState",
+    "ThermalSensor",
+    "band_radiance",
+    "radiance_to_temp_c",
+    "scene_radiance",
+    "tir_encoding",
+]
+
+COUNTS_TO_C_GAIN = 0.01
+COUNTS_TO_C_OFFSET = -273.15
+_C1 = 1.191042972e-16  # 2hc², W·m²/sr
+_C2 = 1.438776877e-2  # hc/k, m·K
+_T_MIN_C, _T_MAX_C, _T_STEP = -60.0, 400.0, 0.02
+
+
+@lru_cache(maxsize=4)
+def _lut(band_um: tuple[float, float] = (7.5, 14.0)) -> tuple[np.ndarray, np.ndarray]:
+    temps_c = np.arange(_T_MIN_C, _T_MAX_C + _T_STEP, _T_STEP)
+    lam = np.linspace(band_um[0], band_um[1], 241) * 1e-6
+    T = temps_c[:, None] + 273.15
+    spectral = _C1 / lam**5 / np.expm1(_C2 / (lam * T))
+    radiance = np.trapezoid(spectral, lam, axis=1)
+    return temps_c.astype(np.float64), radiance.astype(np.float64)
+
+
+def band_radiance(temp_c: np.ndarray | float) -> np.ndarray:
+    """Blackbody radiance in the 7.5–14 µm band, W/(m²·sr), for temperatures in °C."""
+    temps, rad = _lut()
+    return np.interp(np.asarray(temp_c, dtype=np.float64), temps, rad).astype(np.float32)
+
+
+def radiance_to_temp_c(radiance: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`band_radiance`: the brightness temperature (°C) of a band radiance."""
+    temps, rad = _lut()
+    return np.interp(radiance, rad, temps).astype(np.float32)
+
+
+def scene_radiance(
+    temp_c: np.ndarray | float, emissivity: np.ndarray | float, reflected_c: float
+) -> np.ndarray:
+    """``ε·L_b(T) + (1 − ε)·L_b(T_refl)`` (float32, W/(m²·sr))."""
+    eps = np.asarray(emissivity, dtype=np.float32)
+    return eps * band_radiance(temp_c) + (1 - eps) * band_radiance(reflected_c)
+
+
+def tir_encoding() -> TirEncoding:
+    """The encoding the simulator's raw frames declare in ``meta.json``."""
+    return TirEncoding(16, "raw", COUNTS_TO_C_GAIN, COUNTS_TO_C_OFFSET)
+
+
+@dataclass(frozen=True)
+class ThermalSensor:
+    """Microbolometer model (defaults: a Pocket2-class 256×192 VOx core, §1.2 of the reference).
+
+    Attributes:
+        netd_k: temporal noise, 1σ, kelvin (NETD < 40 mK).
+        fpn_pixel_k, fpn_column_k: residual fixed-pattern offsets, 1σ, kelvin.
+        psf_sigma_px: Gaussian optics blur, pixels.
+        vignetting: relative radiance loss at the image corners (``1 − a·r²``, r = 1 at a corner).
+    """
+
+    netd_k: float = 0.04
+    fpn_pixel_k: float = 0.03
+    fpn_column_k: float = 0.02
+    psf_sigma_px: float = 0.7
+    vignetting: float = 0.015
+
+    def fixed_pattern(self, height: int, width: int, rng: np.random.Generator) -> np.ndarray:
+        """``(H, W)`` float32 kelvin offsets, drawn once per sequence (the camera's FPN)."""
+        pix = rng.standard_normal((height, width), dtype=np.float32) * np.float32(self.fpn_pixel_k)
+        col = rng.standard_normal((1, width), dtype=np.float32) * np.float32(self.fpn_column_k)
+        return pix + col
+
+    def vignetting_gain(self, height: int, width: int) -> np.ndarray:
+        yy, xx = np.mgrid[0:height, 0:width].astype(np.float32)
+        r2 = ((xx - (width - 1) / 2) ** 2 + (yy - (height - 1) / 2) ** 2) / (
+            ((width - 1) / 2) ** 2 + ((height - 1) / 2) ** 2
+        )
+        return (1 - np.float32(self.vignetting) * r2).astype(np.float32)
+
+    def counts(
+        self,
+        radiance: np.ndarray,
+        fpn_k: np.ndarray,
+        vignetting_gain: np.ndarray,
+        rng: np.random.Generator,
+    ) -> np.ndarray:
+        """Scene radiance ``(H, W)`` → raw counts ``(H, W)`` uint16 (centikelvin, TLinear)."""
+        L = cv2.GaussianBlur(radiance, (0, 0), self.psf_sigma_px, borderType=cv2.BORDER_REFLECT)
+        temp_c = radiance_to_temp_c(L * vignetting_gain)
+        noise = rng.standard_normal(temp_c.shape, dtype=np.float32) * np.float32(self.netd_k)
+        kelvin = temp_c + fpn_k + noise - np.float32(COUNTS_TO_C_OFFSET)
+        return np.clip(np.rint(kelvin / np.float32(COUNTS_TO_C_GAIN)), 0, 65535).astype(np.uint16)
+
+
+class AgcState:
+    """The camera's 8-bit video: linear AGC between robust percentiles, smoothed over time.
+
+    Real cores adapt their gain over a few frames instead of jumping (a person entering the view
+    would otherwise flash the whole image); ``alpha`` is the per-frame adaptation rate.
+    """
+
+    def __init__(self, low_pct: float = 1.0, high_pct: float = 99.5, alpha: float = 0.2) -> None:
+        self.low_pct, self.high_pct, self.alpha = low_pct, high_pct, alpha
+        self._lo: float | None = None
+        self._hi: float | None = None
+
+    def __call__(self, counts: np.ndarray) -> np.ndarray:
+        """``(H, W)`` uint16 counts → ``(H, W)`` uint8 AGC frame."""
+        sample = counts[::2, ::2].astype(np.float32)
+        lo, hi = np.percentile(sample, (self.low_pct, self.high_pct))
+        hi = max(hi, lo + 50.0)  # at least 0.5 K of span: a uniform scene must not blow up noise
+        if self._lo is None:
+            self._lo, self._hi = float(lo), float(hi)
+        else:
+            self._lo += self.alpha * (float(lo) - self._lo)
+            self._hi += self.alpha * (float(hi) - self._hi)
+        scale = 255.0 / (self._hi - self._lo)
+        out = (counts.astype(np.float32) - np.float32(self._lo)) * np.float32(scale)
+        return np.clip(np.rint(out), 0, 255).astype(np.uint8)

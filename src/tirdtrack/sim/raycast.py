@@ -1,0 +1,324 @@
+"""Vectorised analytic ray casting: axis-aligned boxes, a room shell, capsules and ellipsoids.
+
+Rays live on a 2-D grid (:class:`RayGrid`): the camera's pixels, or one azimuth sector of the
+VLP-16 (rings × firings). Every primitive is tested only against the rays inside its projected
+rectangle on that grid (bounding-box culling): the primitive's world AABB corners are mapped into
+the grid's *panel* frame (a pinhole-like frame, z forward), where ``x/z`` and ``y/z`` of a convex
+polytope take their extremes at vertices (a linear-fractional map), so the rectangle of rows and
+columns whose rays reach those normalised coordinates is a conservative bound. Each grid stores
+the per-row and per-column ranges of its own rays' normalised coordinates, which makes the bound
+exact for distorted cameras and for the slightly curved LiDAR scanlines alike.
+
+Distances ``t`` are along each ray's direction vector as given: camera rays have ``z_cam = 1``
+so ``t`` is the depth along the optical axis; LiDAR rays are unit vectors so ``t`` is the range.
+All arithmetic is float32 (millimetre precision at 100 m is ample for 2 mm LiDAR LSBs).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+__all__ = [
+    "AABB",
+    "Capsule",
+    "Ellipsoid",
+    "HitBuffer",
+    "Primitive",
+    "RayGrid",
+    "RoomShell",
+    "cast_into",
+]
+
+_EPS = np.float32(1e-4)
+_F32 = np.float32
+
+
+@dataclass
+class RayGrid:
+    """A grid of rays in the world frame with the culling data of its panel frame.
+
+    Attributes:
+        dx, dy, dz: ``(R, C)`` float32 world-frame direction components.
+        ox, oy, oz: origins, floats (one centre) or ``(R, C)`` float32 arrays (per-ray origins).
+        R_panel_world: ``(3, 3)`` rotation world → panel frame (z forward along the grid's centre).
+        c_panel: ``(3,)`` world position the panel frame is centred on (for culling).
+        col_lo, col_hi: ``(C,)`` min / max of ``x/z`` (panel frame) over each column's rays.
+        row_lo, row_hi: ``(R,)`` min / max of ``y/z`` over each row's rays.
+        pad: rows/columns added around each culling rectangle (origin motion, per-ray origins).
+        margin_m: world AABBs are inflated by this before culling (per-ray origins move).
+        bounds_xy: ``(col_lo, col_hi, row_lo, row_hi)`` if already known; else computed from the
+            rays: per column / row the min and max of ``x/z`` / ``y/z`` in the panel frame.
+    """
+
+    dx: np.ndarray
+    dy: np.ndarray
+    dz: np.ndarray
+    ox: float | np.ndarray
+    oy: float | np.ndarray
+    oz: float | np.ndarray
+    R_panel_world: np.ndarray
+    c_panel: np.ndarray
+    pad: int = 0
+    margin_m: float = 0.0
+    bounds_xy: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    def __post_init__(self) -> None:
+        if self.bounds_xy is not None:
+            # Precomputed (col_lo, col_hi, row_lo, row_hi): a rig whose panel moves with its rays.
+            self.col_lo, self.col_hi, self.row_lo, self.row_hi = self.bounds_xy
+            return
+        d = np.stack([self.dx, self.dy, self.dz], axis=-1).astype(np.float64) @ self.R_panel_world.T
+        if np.any(d[..., 2] <= 1e-6):
+            raise ValueError("ray grid: every ray must point into the panel's front half-space")
+        xn = d[..., 0] / d[..., 2]
+        yn = d[..., 1] / d[..., 2]
+        self.col_lo, self.col_hi = xn.min(axis=0), xn.max(axis=0)
+        self.row_lo, self.row_hi = yn.min(axis=1), yn.max(axis=1)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.dx.shape
+
+    def rect(self, lo: np.ndarray, hi: np.ndarray) -> tuple[int, int, int, int] | None:
+        """Rows ``[r0, r1)`` and columns ``[c0, c1)`` whose rays may hit the box ``[lo, hi]``.
+
+        ``None`` when no ray can; the whole grid when a corner lies behind the panel plane.
+        """
+        R, C = self.shape
+        m = self.margin_m
+        corners = np.array(
+            [
+                [x, y, z]
+                for x in (lo[0] - m, hi[0] + m)
+                for y in (lo[1] - m, hi[1] + m)
+                for z in (lo[2] - m, hi[2] + m)
+            ]
+        )
+        p = (corners - self.c_panel) @ self.R_panel_world.T
+        if np.any(p[:, 2] <= 1e-3):
+            return 0, R, 0, C
+        xn = p[:, 0] / p[:, 2]
+        yn = p[:, 1] / p[:, 2]
+        cols = np.flatnonzero((self.col_hi >= xn.min()) & (self.col_lo <= xn.max()))
+        rows = np.flatnonzero((self.row_hi >= yn.min()) & (self.row_lo <= yn.max()))
+        if cols.size == 0 or rows.size == 0:
+            return None
+        k = self.pad
+        return (
+            max(rows[0] - k, 0),
+            min(rows[-1] + 1 + k, R),
+            max(cols[0] - k, 0),
+            min(cols[-1] + 1 + k, C),
+        )
+
+    def view(self, r: tuple[int, int, int, int]) -> tuple:
+        """Origins and directions of the rays in rectangle ``r`` (views, no copies)."""
+        r0, r1, c0, c1 = r
+        sl = (slice(r0, r1), slice(c0, c1))
+
+        def sub(a: float | np.ndarray) -> float | np.ndarray:
+            return a[sl] if isinstance(a, np.ndarray) else a
+
+        return (sub(self.ox), sub(self.oy), sub(self.oz), self.dx[sl], self.dy[sl], self.dz[sl])
+
+
+class Primitive(Protocol):
+    """A surface that rays can hit."""
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """World AABB ``(lo, hi)`` enclosing the surface."""
+        ...
+
+    def intersect(self, ox, oy, oz, dx, dy, dz) -> np.ndarray:
+        """Nearest positive hit distance per ray (float32, ``inf`` on a miss)."""
+        ...
+
+
+@dataclass(frozen=True)
+class AABB:
+    """World-axis-aligned solid box ``[lo, hi]`` seen from outside (desks, cabinets, radiators)."""
+
+    lo: tuple[float, float, float]
+    hi: tuple[float, float, float]
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.asarray(self.lo, dtype=np.float64), np.asarray(self.hi, dtype=np.float64)
+
+    def intersect(self, ox, oy, oz, dx, dy, dz) -> np.ndarray:
+        # Slab test; fmin/fmax ignore the nan of 0·inf on rays parallel to a face plane.
+        tnear = None
+        tfar = None
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for o, d, lo, hi in (
+                (ox, dx, self.lo[0], self.hi[0]),
+                (oy, dy, self.lo[1], self.hi[1]),
+                (oz, dz, self.lo[2], self.hi[2]),
+            ):
+                inv = _F32(1.0) / d
+                t1 = (_F32(lo) - o) * inv
+                t2 = (_F32(hi) - o) * inv
+                a, b = np.fmin(t1, t2), np.fmax(t1, t2)
+                tnear = a if tnear is None else np.fmax(tnear, a)
+                tfar = b if tfar is None else np.fmin(tfar, b)
+        hit = (tnear <= tfar) & (tnear > _EPS)
+        return np.where(hit, tnear, np.inf).astype(np.float32, copy=False)
+
+
+@dataclass(frozen=True)
+class RoomShell:
+    """The inside of a box room: every ray from inside exits through one of six faces.
+
+    ``intersect_faces`` also returns which face: 0 x-lo, 1 x-hi, 2 y-lo, 3 y-hi, 4 floor (z-lo),
+    5 ceiling (z-hi).
+    """
+
+    lo: tuple[float, float, float]
+    hi: tuple[float, float, float]
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.asarray(self.lo, dtype=np.float64), np.asarray(self.hi, dtype=np.float64)
+
+    def intersect_faces(self, ox, oy, oz, dx, dy, dz) -> tuple[np.ndarray, np.ndarray]:
+        ts = []
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for o, d, lo, hi in (
+                (ox, dx, self.lo[0], self.hi[0]),
+                (oy, dy, self.lo[1], self.hi[1]),
+                (oz, dz, self.lo[2], self.hi[2]),
+            ):
+                # Exit distance along this axis: towards hi when d > 0, towards lo otherwise.
+                ts.append(np.where(d > 0, (_F32(hi) - o) / d, (_F32(lo) - o) / d))
+        t = np.stack(np.broadcast_arrays(*ts))
+        t = np.where(np.isfinite(t) & (t > 0), t, np.inf)
+        axis = np.argmin(t, axis=0)
+        tmin = np.take_along_axis(t, axis[None], 0)[0]
+        d_axis = np.choose(axis, np.broadcast_arrays(dx, dy, dz))
+        face = 2 * axis + (d_axis > 0)
+        return tmin.astype(np.float32, copy=False), face.astype(np.int32)
+
+    def intersect(self, ox, oy, oz, dx, dy, dz) -> np.ndarray:
+        return self.intersect_faces(ox, oy, oz, dx, dy, dz)[0]
+
+
+@dataclass(frozen=True)
+class Capsule:
+    """Segment ``p0``–``p1`` swept by a sphere of ``radius`` (limbs, pipes, chair legs)."""
+
+    p0: tuple[float, float, float]
+    p1: tuple[float, float, float]
+    radius: float
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        a, b = np.asarray(self.p0), np.asarray(self.p1)
+        return np.minimum(a, b) - self.radius, np.maximum(a, b) + self.radius
+
+    def intersect(self, ox, oy, oz, dx, dy, dz) -> np.ndarray:
+        a = np.asarray(self.p0, dtype=np.float64)
+        axis = np.asarray(self.p1, dtype=np.float64) - a
+        length = float(np.linalg.norm(axis))
+        u = axis / max(length, 1e-9)
+        r2 = _F32(self.radius**2)
+        # Ray relative to p0; split into components along and across the axis.
+        wx, wy, wz = ox - _F32(a[0]), oy - _F32(a[1]), oz - _F32(a[2])
+        wu = wx * _F32(u[0]) + wy * _F32(u[1]) + wz * _F32(u[2])
+        du = dx * _F32(u[0]) + dy * _F32(u[1]) + dz * _F32(u[2])
+        dd = dx * dx + dy * dy + dz * dz
+        wd = wx * dx + wy * dy + wz * dz
+        ww = wx * wx + wy * wy + wz * wz
+        # |w⊥ + t d⊥|² = r² with w⊥·d⊥ = wd − wu·du etc.
+        qa = dd - du * du
+        qb = wd - wu * du
+        qc = ww - wu * wu - r2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            disc = qb * qb - qa * qc
+            t_cyl = (-qb - np.sqrt(disc)) / qa
+            y = wu + t_cyl * du
+            body = (disc >= 0) & (y >= 0) & (y <= _F32(length)) & (t_cyl > _EPS)
+            # Outside the segment the hit, if any, is on the end sphere of that side.
+            cap_far = y > _F32(length)
+            cx = np.where(cap_far, wx - _F32(axis[0]), wx)
+            cy = np.where(cap_far, wy - _F32(axis[1]), wy)
+            cz = np.where(cap_far, wz - _F32(axis[2]), wz)
+            sb = cx * dx + cy * dy + cz * dz
+            sc = cx * cx + cy * cy + cz * cz - r2
+            sdisc = sb * sb - dd * sc
+            t_cap = (-sb - np.sqrt(sdisc)) / dd
+            cap = (sdisc >= 0) & (t_cap > _EPS)
+        t = np.where(body, t_cyl, np.where(cap, t_cap, np.inf))
+        return t.astype(np.float32, copy=False)
+
+
+@dataclass(frozen=True)
+class Ellipsoid:
+    """Ellipsoid with centre, rotation ``R`` (columns = local axes in world) and semi-axes."""
+
+    center: tuple[float, float, float]
+    R: np.ndarray
+    semi_axes: tuple[float, float, float]
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        # Half-extent along world axis i: |R_i· diag(s)| (exact for a rotated ellipsoid).
+        ext = np.sqrt(((np.asarray(self.R) * np.asarray(self.semi_axes)) ** 2).sum(axis=1))
+        c = np.asarray(self.center, dtype=np.float64)
+        return c - ext, c + ext
+
+    def intersect(self, ox, oy, oz, dx, dy, dz) -> np.ndarray:
+        M = (np.asarray(self.R).T / np.asarray(self.semi_axes)[:, None]).astype(np.float32)
+        c = self.center
+        px, py, pz = ox - _F32(c[0]), oy - _F32(c[1]), oz - _F32(c[2])
+        lo = [M[i, 0] * px + M[i, 1] * py + M[i, 2] * pz for i in range(3)]
+        ld = [M[i, 0] * dx + M[i, 1] * dy + M[i, 2] * dz for i in range(3)]
+        qa = ld[0] * ld[0] + ld[1] * ld[1] + ld[2] * ld[2]
+        qb = lo[0] * ld[0] + lo[1] * ld[1] + lo[2] * ld[2]
+        qc = lo[0] * lo[0] + lo[1] * lo[1] + lo[2] * lo[2] - _F32(1.0)
+        with np.errstate(invalid="ignore"):
+            disc = qb * qb - qa * qc
+            t = (-qb - np.sqrt(disc)) / qa
+        t = np.where((disc >= 0) & (t > _EPS), t, np.inf)
+        return t.astype(np.float32, copy=False)
+
+
+@dataclass
+class HitBuffer:
+    """Nearest hit per ray: distance ``t`` (float32, ``inf`` = none) and id (int32, −1 = none)."""
+
+    t: np.ndarray
+    ids: np.ndarray
+
+    @classmethod
+    def empty(cls, shape: tuple[int, int]) -> HitBuffer:
+        return cls(np.full(shape, np.inf, dtype=np.float32), np.full(shape, -1, dtype=np.int32))
+
+    def copy(self) -> HitBuffer:
+        return HitBuffer(self.t.copy(), self.ids.copy())
+
+
+def cast_into(
+    buf: HitBuffer, grid: RayGrid, prims: list[Primitive], ids: list[int] | np.ndarray
+) -> HitBuffer:
+    """Z-buffer ``prims`` into ``buf`` in place (nearest wins) and return it.
+
+    A :class:`RoomShell` fills its face ids as ``ids[k] + face`` (six consecutive ids).
+    """
+    for prim, pid in zip(prims, ids, strict=True):
+        if isinstance(prim, RoomShell):
+            t, face = prim.intersect_faces(grid.ox, grid.oy, grid.oz, grid.dx, grid.dy, grid.dz)
+            m = t < buf.t
+            buf.t[m] = t[m]
+            buf.ids[m] = pid + face[m]
+            continue
+        lo, hi = prim.bounds()
+        r = grid.rect(lo, hi)
+        if r is None:
+            continue
+        t = prim.intersect(*grid.view(r))
+        r0, r1, c0, c1 = r
+        sub_t = buf.t[r0:r1, c0:c1]
+        m = t < sub_t
+        if m.any():
+            sub_t[m] = t[m]
+            buf.ids[r0:r1, c0:c1][m] = pid
+    return buf

@@ -1,0 +1,606 @@
+"""Named, parameterised, seeded scenarios and the train / val / test suites.
+
+A scenario turns a seed into a :class:`ScenarioSpec`: a furnished room, the target (always
+``people[0]``), distractors, the robot's motion, tags for per-attribute evaluation, and the
+thermal contrast the target should show. Paths are drawn first and furniture is placed around
+them; the occluders of ``occlusion`` are then put deliberately on the line of sight.
+
+Geometry: the robot starts at the origin facing +x; the camera sees about ±25° around +x.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from .people import Person, PersonSpec, Trajectory, random_person
+from .raycast import AABB
+from .scene import ROOM_KINDS, Material, Scene, build_room, finalize
+
+__all__ = [
+    "SCENARIOS",
+    "SUITES",
+    "RobotPath",
+    "Scenario",
+    "ScenarioSpec",
+    "build_scenario",
+    "sequence_seed",
+    "suite_plan",
+]
+
+SUITES = ("train", "val", "test")
+_SUITE_CODE = {"train": 101, "val": 202, "test": 303}
+_HALF_FOV = np.deg2rad(22.0)  # keep planned paths a little inside the camera's ±25°
+
+
+@dataclass
+class RobotPath:
+    """Planar robot pose over time: waypoints ``(t_s, x, y, yaw)``, linear in between."""
+
+    waypoints: np.ndarray
+
+    @classmethod
+    def static(cls, x: float = 0.0, y: float = 0.0, yaw: float = 0.0) -> RobotPath:
+        return cls(np.array([[0.0, x, y, yaw]]))
+
+    @property
+    def is_static(self) -> bool:
+        w = np.asarray(self.waypoints)
+        return len(w) == 1 or bool(np.all(w[:, 1:] == w[0, 1:]))
+
+    def poses(self, t_s: np.ndarray | float) -> np.ndarray:
+        """``(..., 3)`` float64 ``x, y, yaw`` at times ``t_s``."""
+        w = np.asarray(self.waypoints, dtype=np.float64)
+        t = np.asarray(t_s, dtype=np.float64)
+        if len(w) == 1:
+            return np.broadcast_to(w[0, 1:], (*t.shape, 3)).copy()
+        return np.stack([np.interp(t, w[:, 0], w[:, i]) for i in (1, 2, 3)], axis=-1)
+
+
+@dataclass
+class ScenarioSpec:
+    """Everything the renderer needs for one sequence, plus what ``meta.json`` records."""
+
+    name: str
+    scene: Scene
+    robot: RobotPath
+    tags: tuple[str, ...]
+    params: dict[str, Any] = field(default_factory=dict)
+    #: expected (min, max) of target-minus-background apparent temperature, kelvin
+    contrast_k: tuple[float, float] = (2.0, 15.0)
+
+    @property
+    def target(self) -> Person:
+        return self.scene.people[0]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    description: str
+    build: Callable[[np.random.Generator, float], ScenarioSpec]
+
+
+# -- paths --
+def _visible_point(
+    rng: np.random.Generator, x_lo: float, x_hi: float, y_lo: float, y_hi: float
+) -> np.ndarray:
+    x = float(rng.uniform(x_lo, x_hi))
+    half = x * np.tan(_HALF_FOV)
+    return np.array([x, float(rng.uniform(max(-half, y_lo), min(half, y_hi)))])
+
+
+def _walk_through(
+    points: list[np.ndarray],
+    speed: float,
+    rng: np.random.Generator,
+    pause_p: float = 0.2,
+    t0: float = 0.0,
+) -> np.ndarray:
+    """Waypoints ``(t, x, y)`` visiting ``points`` at ``speed`` with occasional pauses."""
+    out = [[t0, *points[0]]]
+    t = t0
+    for p in points[1:]:
+        if rng.random() < pause_p:
+            t += float(rng.uniform(0.6, 2.0))
+            out.append([t, *out[-1][1:]])
+        prev = np.asarray(out[-1][1:])
+        t += max(float(np.linalg.norm(p - prev)) / (speed * float(rng.uniform(0.85, 1.15))), 0.1)
+        out.append([t, *p])
+    return np.asarray(out)
+
+
+def _extend(wp: np.ndarray, t_end: float) -> np.ndarray:
+    if wp[-1, 0] < t_end:
+        wp = np.vstack([wp, [t_end, *wp[-1, 1:]]])
+    return wp
+
+
+def _wander(
+    rng: np.random.Generator,
+    duration: float,
+    x_lo: float,
+    x_hi: float,
+    y_lo: float,
+    y_hi: float,
+    speed: float,
+    pause_p: float = 0.2,
+) -> np.ndarray:
+    pts = [_visible_point(rng, x_lo, x_hi, y_lo, y_hi)]
+    wp = np.array([[0.0, *pts[0]]])
+    while True:
+        pts.append(_visible_point(rng, x_lo, x_hi, y_lo, y_hi))
+        wp = _walk_through(pts, speed, rng, pause_p)
+        if wp[-1, 0] > duration + 1.0:
+            return wp
+
+
+def _path_samples(wp: np.ndarray, step_m: float = 0.2) -> np.ndarray:
+    out = []
+    for a, b in zip(wp[:-1, 1:], wp[1:, 1:], strict=True):
+        n = max(int(np.linalg.norm(b - a) / step_m), 1)
+        out.append(a + (b - a) * np.linspace(0, 1, n + 1)[:, None])
+    out.append(wp[-1:, 1:])
+    return np.vstack(out)
+
+
+# -- assembly --
+@dataclass
+class _Plan:
+    kind: str
+    ambient_c: float
+    target: tuple[PersonSpec, Trajectory]
+    others: list[tuple[PersonSpec, Trajectory]] = field(default_factory=list)
+    robot: RobotPath = field(default_factory=RobotPath.static)
+    length_m: float | None = None
+    clutter: float = 0.5
+    heat_sources: float = 0.5
+    extra: list[tuple[AABB, Material]] = field(default_factory=list)
+
+
+def _assemble(
+    name: str,
+    plan: _Plan,
+    rng: np.random.Generator,
+    tags: tuple[str, ...],
+    params: dict[str, Any],
+    contrast_k: tuple[float, float],
+) -> ScenarioSpec:
+    trajs = [plan.target[1]] + [t for _, t in plan.others]
+    clear = np.vstack([_path_samples(t.waypoints) for t in trajs] + [plan.robot.waypoints[:, 1:3]])
+    scene = build_room(
+        plan.kind,
+        rng,
+        plan.ambient_c,
+        clear,
+        length_m=plan.length_m,
+        clutter=plan.clutter,
+        heat_sources=plan.heat_sources,
+    )
+    scene.objects.extend(plan.extra)
+    # Seated people need something to sit on.
+    for _spec, traj in [plan.target, *plan.others]:
+        for t0, _ in traj.sit_intervals:
+            pose = traj.pose(t0 + 0.5)
+            c = np.array([pose.x, pose.y]) - 0.1 * np.array([np.cos(pose.yaw), np.sin(pose.yaw)])
+            scene.objects.append(
+                (
+                    AABB((c[0] - 0.23, c[1] - 0.23, 0.38), (c[0] + 0.23, c[1] + 0.23, 0.43)),
+                    Material("seat", plan.ambient_c + 1.0, 0.92, 0.4, 0.1, 0.0, (0.25, 0.2, 0.2)),
+                )
+            )
+    scene.people = [Person(s, t) for s, t in [plan.target, *plan.others]]
+    finalize(scene, rng)
+    p = {
+        "room": plan.kind,
+        "ambient_c": round(plan.ambient_c, 3),
+        "n_people": len(scene.people),
+        "target_height_m": round(plan.target[0].height_m, 3),
+        **params,
+    }
+    return ScenarioSpec(name, scene, plan.robot, tags, p, contrast_k)
+
+
+def _distractor(
+    rng: np.random.Generator,
+    duration: float,
+    ambient: float,
+    room_len: float,
+    seated_p: float = 0.5,
+) -> tuple[PersonSpec, Trajectory]:
+    spec = random_person(rng, ambient)
+    if rng.random() < seated_p:
+        p = _visible_point(rng, 4.0, min(room_len - 1.5, 9.0), -3.0, 3.0)
+        wp = np.array([[0.0, *p], [duration + 2.0, *p]])
+        return spec, Trajectory(
+            wp, ((-5.0, duration + 5.0),), initial_yaw=float(rng.uniform(-np.pi, np.pi))
+        )
+    wp = _wander(
+        rng, duration, 4.0, min(room_len - 1.0, 10.0), -3.0, 3.0, float(rng.uniform(0.7, 1.3)), 0.3
+    )
+    return spec, Trajectory(wp)
+
+
+def _common(rng: np.random.Generator, kind: str | None = None) -> tuple[str, float]:
+    kind = kind or str(rng.choice(ROOM_KINDS[::2] if rng.random() < 0.7 else ROOM_KINDS))
+    return kind, float(rng.uniform(19.0, 24.0))
+
+
+def _maybe_sit(rng: np.random.Generator, wp: np.ndarray, p: float) -> tuple[np.ndarray, tuple]:
+    """With probability ``p``, insert a 2–3.5 s sit at a waypoint in the middle of the path."""
+    if rng.random() >= p or len(wp) < 3:
+        return wp, ()
+    i = int(rng.integers(1, len(wp) - 1))
+    stay = float(rng.uniform(2.0, 3.5)) + 2.4
+    t_sit = wp[i, 0]
+    wp = wp.copy()
+    wp[i + 1 :, 0] += stay
+    wp = np.insert(wp, i + 1, [t_sit + stay, *wp[i, 1:]], axis=0)
+    return wp, ((t_sit, t_sit + stay),)
+
+
+# -- the scenarios --
+def _walk(rng: np.random.Generator, duration: float) -> ScenarioSpec:
+    kind, amb = _common(rng)
+    speed = float(rng.uniform(0.8, 1.5))
+    wp, sits = _maybe_sit(rng, _wander(rng, duration, 2.5, 8.0, -3.5, 3.5, speed), 0.3)
+    plan = _Plan(kind, amb, (random_person(rng, amb), Trajectory(_extend(wp, duration + 1), sits)))
+    if rng.random() < 0.6:
+        plan.others.append(_distractor(rng, duration, amb, 10.0))
+    return _assemble(
+        "walk",
+        plan,
+        rng,
+        ("walk",) + (("sitting",) if sits else ()),
+        {"speed_mps": round(speed, 3)},
+        (2.0, 15.0),
+    )
+
+
+def _approach_recede(rng: np.random.Generator, duration: float) -> ScenarioSpec:
+    kind, amb = _common(rng)
+    speed = float(rng.uniform(0.9, 1.4))
+    far, near = float(rng.uniform(9.0, 10.0)), float(rng.uniform(1.5, 2.0))
+    pts = []
+    for i in range(int(duration * speed / (far - near)) + 3):
+        x = far if i % 2 == 0 else near
+        pts.append(np.array([x, float(rng.uniform(-0.25, 0.25)) * x * np.tan(_HALF_FOV)]))
+    wp = _walk_through(pts, speed, rng, 0.4)
+    plan = _Plan(
+        kind, amb, (random_person(rng, amb), Trajectory(_extend(wp, duration + 1))), length_m=12.5
+    )
+    if rng.random() < 0.5:
+        plan.others.append(_distractor(rng, duration, amb, 12.5))
+    return _assemble(
+        "approach_recede",
+        plan,
+        rng,
+        ("scale_change",),
+        {"near_m": round(near, 2), "far_m": round(far, 2)},
+        (2.0, 15.0),
+    )
+
+
+def _turn(rng: np.random.Generator, duration: float) -> ScenarioSpec:
+    kind, amb = _common(rng)
+    speed = float(rng.uniform(0.7, 1.2))
+    cx, r = float(rng.uniform(4.0, 6.5)), float(rng.uniform(0.8, 1.4))
+    pts = []
+    a0 = float(rng.uniform(0, 2 * np.pi))
+    direction = 1 if rng.random() < 0.5 else -1
+    n = int(duration * speed / (2 * np.pi * r / 10)) + 12
+    for i in range(n):
+        if i % 14 == 13:  # now and then reverse on the spot: a 180° turn
+            direction = -direction
+        a0 += direction * 2 * np.pi / 10
+        pts.append(np.array([cx + r * np.cos(a0), r * np.sin(a0)]))
+    wp, sits = _maybe_sit(rng, _walk_through(pts, speed, rng, 0.15), 0.25)
+    plan = _Plan(
+        kind,
+        amb,
+        (random_person(rng, amb), Trajectory(_extend(wp, duration + 1), sits, turn_s=0.6)),
+    )
+    if rng.random() < 0.4:
+        plan.others.append(_distractor(rng, duration, amb, 10.0))
+    return _assemble(
+        "turn",
+        plan,
+        rng,
+        ("turn", "pose_change") + (("sitting",) if sits else ()),
+        {"circle_radius_m": round(r, 2)},
+        (2.0, 15.0),
+    )
+
+
+def _crossing(rng: np.random.Generator, duration: float) -> ScenarioSpec:
+    kind, amb = _common(rng, "classroom" if rng.random() < 0.5 else "lab")
+    target = random_person(rng, amb)
+    # The distractor shares the target's heat signature and build, differs slightly in height.
+    twin = replace(
+        target,
+        height_m=target.height_m + float(rng.uniform(-0.06, 0.06)),
+        rgb_upper=tuple(float(c) for c in rng.uniform(0.05, 0.8, 3)),
+    )
+    d1 = float(rng.uniform(3.5, 6.5))
+    d2 = d1 + float(rng.choice([-1.0, 1.0])) * float(rng.uniform(1.5, 3.0))
+    d2 = float(np.clip(d2, 2.0, 9.5))
+    speed = float(rng.uniform(0.8, 1.3))
+    wp = _wander(rng, duration, d1 - 0.5, d1 + 0.5, -2.0, 2.0, speed * 0.8, 0.3)
+    # The twin crosses the view laterally, back and forth, timed to pass the target.
+    half = d2 * np.tan(np.deg2rad(32)) + 0.5
+    s2 = float(rng.uniform(0.9, 1.4))
+    pts = [
+        np.array([d2, -half if i % 2 == 0 else half])
+        for i in range(int(duration * s2 / 2 / half) + 3)
+    ]
+    wp2 = _walk_through(pts, s2, rng, 0.5, t0=-float(rng.uniform(0.0, 2 * half / s2)))
+    plan = _Plan(
+        kind,
+        amb,
+        (target, Trajectory(_extend(wp, duration + 1))),
+        [(twin, Trajectory(_extend(wp2, duration + 1)))],
+        clutter=0.3,
+    )
+    return _assemble(
+        "crossing",
+        plan,
+        rng,
+        ("distractor", "similar_object", "occlusion"),
+        {"target_range_m": round(d1, 2), "distractor_range_m": round(d2, 2)},
+        (2.0, 15.0),
+    )
+
+
+def _heat_clutter(rng: np.random.Generator, duration: float) -> ScenarioSpec:
+    kind, amb = _common(rng)
+    speed = float(rng.uniform(0.8, 1.3))
+    wp = _wander(rng, duration, 3.0, 7.5, -3.0, 3.0, speed)
+    plan = _Plan(
+        kind,
+        amb,
+        (random_person(rng, amb), Trajectory(_extend(wp, duration + 1))),
+        clutter=0.7,
+        heat_sources=1.0,
+    )
+    # Person-sized hot objects near the path: a space heater, a coffee machine, a warm coat rack.
+    samples = _path_samples(wp)
+    for _ in range(int(rng.integers(3, 6))):
+        p = samples[int(rng.integers(len(samples)))]
+        x, y = p[0] + float(rng.uniform(0.6, 2.0)), p[1] + float(rng.uniform(-1.0, 1.0))
+        w, h = float(rng.uniform(0.3, 0.6)), float(rng.uniform(0.6, 1.7))
+        hot = Material(
+            "heater", amb + float(rng.uniform(8.0, 35.0)), 0.92, 0.4, 0.5, 0.0, (0.4, 0.4, 0.4)
+        )
+        plan.extra.append((AABB((x, y - w / 2, 0.0), (x + w, y + w / 2, h)), hot))
+    if rng.random() < 0.5:
+        plan.others.append(_distractor(rng, duration, amb, 10.0, seated_p=0.8))
+    return _assemble(
+        "heat_clutter",
+        plan,
+        rng,
+        ("heat_clutter", "background_clutter"),
+        {"n_hot_objects": len(plan.extra)},
+        (2.0, 15.0),
+    )
+
+
+def _low_contrast(rng: np.random.Generator, duration: float) -> ScenarioSpec:
+    kind, _ = _common(rng)
+    amb = float(rng.uniform(29.5, 31.5))
+    speed = float(rng.uniform(0.8, 1.4))
+    wp = _wander(rng, duration, 2.5, 7.5, -3.0, 3.0, speed)
+    target = random_person(rng, amb, insulation=float(rng.uniform(0.85, 1.0)))
+    plan = _Plan(kind, amb, (target, Trajectory(_extend(wp, duration + 1))), heat_sources=0.3)
+    if rng.random() < 0.5:
+        plan.others.append(_distractor(rng, duration, amb, 10.0))
+    return _assemble(
+        "low_contrast",
+        plan,
+        rng,
+        ("low_contrast", "warm_room"),
+        {"clothing_upper_c": round(target.upper_c, 2)},
+        (0.2, 3.0),
+    )
+
+
+def _occlusion(rng: np.random.Generator, duration: float) -> ScenarioSpec:
+    kind, amb = _common(rng, "classroom" if rng.random() < 0.6 else "lab")
+    speed = float(rng.uniform(0.8, 1.3))
+    depth = float(rng.uniform(4.5, 7.0))
+    half = depth * np.tan(_HALF_FOV)
+    pts = [
+        np.array([depth + float(rng.uniform(-0.4, 0.4)), half * (1 if i % 2 else -1)])
+        for i in range(int(duration * speed / (2 * half)) + 3)
+    ]
+    wp = _walk_through(pts, speed, rng, 0.2)
+    plan = _Plan(
+        kind, amb, (random_person(rng, amb), Trajectory(_extend(wp, duration + 1))), clutter=0.4
+    )
+    wood = Material("desk", amb, 0.9, 0.5, 0.1, 0.0, (0.55, 0.4, 0.25))
+    metal = Material("cabinet", amb - 0.5, 0.85, 0.7, 0.1, 0.0, (0.45, 0.47, 0.5))
+    # A tall cabinet on the line of sight (brief full occlusion) and a desk (legs hidden).
+    xc = depth * float(rng.uniform(0.45, 0.6))
+    yc = float(rng.uniform(-0.4, 0.4)) * xc * np.tan(_HALF_FOV)
+    wc = float(rng.uniform(0.7, 1.1))
+    plan.extra.append(
+        (AABB((xc, yc - wc / 2, 0.0), (xc + 0.5, yc + wc / 2, float(rng.uniform(1.9, 2.2)))), metal)
+    )
+    xd = depth - float(rng.uniform(0.9, 1.4))
+    yd = -yc + float(rng.uniform(-0.3, 0.3))
+    plan.extra.append((AABB((xd, yd - 0.8, 0.71), (xd + 0.7, yd + 0.8, 0.75)), wood))
+    plan.extra.append((AABB((xd, yd - 0.8, 0.05), (xd + 0.03, yd + 0.8, 0.71)), wood))
+    if rng.random() < 0.4:
+        plan.others.append(_distractor(rng, duration, amb, 10.0))
+    return _assemble(
+        "occlusion",
+        plan,
+        rng,
+        ("occlusion", "partial_occlusion", "full_occlusion"),
+        {"cabinet_x_m": round(xc, 2), "desk_x_m": round(xd, 2)},
+        (2.0, 15.0),
+    )
+
+
+def _exit_reenter(rng: np.random.Generator, duration: float) -> ScenarioSpec:
+    kind, amb = _common(rng)
+    speed = float(rng.uniform(0.9, 1.4))
+    depth = float(rng.uniform(3.0, 6.0))
+    out = depth * np.tan(np.deg2rad(38)) + 0.6
+    pts: list[np.ndarray] = [np.array([depth, 0.0])]
+    side = 1 if rng.random() < 0.5 else -1
+    for _ in range(int(duration / 3) + 3):
+        pts.append(np.array([depth + float(rng.uniform(-0.5, 0.5)), side * out]))
+        pts.append(pts[-1].copy())  # a pause out of view (duplicated point; see pause below)
+        pts.append(_visible_point(rng, depth - 0.5, depth + 0.5, -2.0, 2.0))
+        side = -side if rng.random() < 0.5 else side
+    wp = _walk_through(pts, speed, rng, 0.0)
+    # Waiting out of view: stretch every out-of-view stop to 1–2.5 s.
+    for i in range(1, len(wp)):
+        if np.allclose(wp[i, 1:], wp[i - 1, 1:]):
+            wp[i:, 0] += float(rng.uniform(1.0, 2.5))
+    plan = _Plan(kind, amb, (random_person(rng, amb), Trajectory(_extend(wp, duration + 1))))
+    if rng.random() < 0.5:
+        plan.others.append(_distractor(rng, duration, amb, 10.0))
+    return _assemble(
+        "exit_reenter",
+        plan,
+        rng,
+        ("out_of_view", "reappearance"),
+        {"range_m": round(depth, 2)},
+        (2.0, 15.0),
+    )
+
+
+def _follow(target: Trajectory, duration: float, keep_m: float, v_max: float) -> RobotPath:
+    """A simple person-following controller at 25 Hz: turn to face, drive to keep ``keep_m``."""
+    dt = 0.04
+    x = y = yaw = 0.0
+    v = w = 0.0
+    out = []
+    for i in range(int(duration / dt) + 3):
+        t = i * dt
+        p = target.pose(t)
+        dx, dy = p.x - x, p.y - y
+        err = float(np.arctan2(np.sin(np.arctan2(dy, dx) - yaw), np.cos(np.arctan2(dy, dx) - yaw)))
+        w += 0.25 * (float(np.clip(1.8 * err, -1.0, 1.0)) - w)
+        v += 0.15 * (float(np.clip(0.8 * (np.hypot(dx, dy) - keep_m), 0.0, v_max)) - v)
+        out.append([t, x, y, yaw])
+        x += v * np.cos(yaw) * dt
+        y += v * np.sin(yaw) * dt
+        yaw += w * dt
+    return RobotPath(np.asarray(out))
+
+
+def _ego_motion(rng: np.random.Generator, duration: float) -> ScenarioSpec:
+    kind = "corridor" if rng.random() < 0.6 else "classroom"
+    amb = float(rng.uniform(19.0, 24.0))
+    speed = float(rng.uniform(0.7, 1.1))
+    length = max(20.0, duration * speed + 8.0) if kind == "corridor" else 12.5
+    # The target leads the robot down the room with lateral weaving.
+    pts = [np.array([2.5, 0.0])]
+    span = 0.5 if kind == "corridor" else 2.5
+    while len(pts) < 60:
+        last = pts[-1]
+        nx = last[0] + float(rng.uniform(1.5, 3.0))
+        if nx > length - 2.0:
+            nx = float(rng.uniform(3.0, 5.0))  # turn round and come back
+        pts.append(np.array([nx, float(rng.uniform(-span, span))]))
+    wp = _walk_through(pts, speed, rng, 0.15)
+    traj = Trajectory(_extend(wp, duration + 1))
+    robot = _follow(traj, duration + 1.0, float(rng.uniform(2.0, 3.0)), 1.0)
+    plan = _Plan(
+        kind, amb, (random_person(rng, amb), traj), robot=robot, length_m=length, clutter=0.4
+    )
+    return _assemble(
+        "ego_motion",
+        plan,
+        rng,
+        ("ego_motion", "camera_motion"),
+        {"speed_mps": round(speed, 3)},
+        (2.0, 15.0),
+    )
+
+
+SCENARIOS: dict[str, Scenario] = {
+    s.name: s
+    for s in (
+        Scenario(
+            "walk",
+            "target wanders 2.5–8 m ahead, pauses, may sit down; a bystander "
+            "may sit or walk behind",
+            _walk,
+        ),
+        Scenario(
+            "approach_recede",
+            "target walks from ~10 m to 1.5–2 m and back (scale change)",
+            _approach_recede,
+        ),
+        Scenario(
+            "turn", "target circles and reverses on the spot (heading and pose change)", _turn
+        ),
+        Scenario(
+            "crossing",
+            "a second person with the same heat signature crosses at another range",
+            _crossing,
+        ),
+        Scenario(
+            "heat_clutter",
+            "target passes radiators, heaters, monitors, pipes and warm seats",
+            _heat_clutter,
+        ),
+        Scenario(
+            "low_contrast",
+            "warm room (~30 °C), insulating clothing: target barely warmer than the background",
+            _low_contrast,
+        ),
+        Scenario(
+            "occlusion",
+            "target walks behind a desk (legs hidden) and a cabinet (brief full occlusion)",
+            _occlusion,
+        ),
+        Scenario(
+            "exit_reenter", "target leaves the field of view, waits, re-enters", _exit_reenter
+        ),
+        Scenario(
+            "ego_motion",
+            "the robot drives, following the target down a corridor or room",
+            _ego_motion,
+        ),
+    )
+}
+
+
+def build_scenario(name: str, seed: int, duration_s: float) -> ScenarioSpec:
+    """The scenario ``name`` drawn from ``seed`` for a sequence of ``duration_s`` seconds."""
+    if name not in SCENARIOS:
+        raise ValueError(f"unknown scenario {name!r}; expected one of {', '.join(SCENARIOS)}")
+    rng = np.random.default_rng([int(seed), 7])
+    return SCENARIOS[name].build(rng, float(duration_s))
+
+
+def sequence_seed(suite: str, seed: int, index: int) -> int:
+    """Seed of sequence ``index`` of ``suite`` at suite seed ``seed`` (suites never share one)."""
+    if suite not in _SUITE_CODE:
+        raise ValueError(f"unknown suite {suite!r}; expected one of {', '.join(SUITES)}")
+    ss = np.random.SeedSequence([_SUITE_CODE[suite], int(seed), int(index)])
+    return int(ss.generate_state(1, np.uint64)[0] >> np.uint64(1))
+
+
+def suite_plan(suite: str, seed: int, n_sequences: int) -> list[tuple[str, str, int]]:
+    """``(sequence name, scenario, sequence seed)`` for a balanced suite.
+
+    Scenarios repeat in blocks of all nine, each block in a seeded random order, so any prefix of
+    ``9k`` sequences holds every scenario ``k`` times.
+    """
+    rng = np.random.default_rng([_SUITE_CODE.get(suite, 0), int(seed), 99])
+    names = list(SCENARIOS)
+    order: list[str] = []
+    while len(order) < n_sequences:
+        order += [names[i] for i in rng.permutation(len(names))]
+    return [
+        (f"{suite}_{i:04d}_{order[i]}", order[i], sequence_seed(suite, seed, i))
+        for i in range(n_sequences)
+    ]

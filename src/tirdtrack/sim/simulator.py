@@ -1,0 +1,526 @@
+"""The TIR-D simulator: render a scenario frame by frame into thermal, LiDAR and ground truth.
+
+Per thermal frame (25 fps) the camera's rays are cast against the static scene (cached once when
+the robot stands still) and the people (culled to their projected rectangles). The z-buffer gives
+the object-id buffer and the true depth; materials give radiance, which the sensor model turns
+into raw counts (and the 8-bit AGC video). The target is also cast alone, so its unoccluded pixel
+count, hence its visible fraction, comes for free.
+
+The VLP-16 is simulated sector by sector (30° of azimuth, see :mod:`.lidar`) with per-point
+firing times; only the sectors that can fall into the camera's field of view are cast unless full
+sweeps are asked for. Each thermal frame is paired with the camera-field pass of the sweep whose
+pass time is nearest (always within ±50 ms: a sweep takes 100 ms), its points are deskewed to the
+frame time with the robot's true pose (perfect odometry; a no-op when the robot stands), and
+projected with the project's LiDAR → depth code
+(:func:`tirdtrack.convert.projection.points_to_depth`).
+
+World frame: x, y on the floor, z up. Base frame: x forward, y left, z up on the floor under the
+camera. Every random draw comes from a generator seeded by ``(seed, stream, index)``, so frames,
+sectors and the fixed-pattern noise do not depend on which outputs are requested.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tirdtrack.core.camera import PinholeCamera
+from tirdtrack.core.transforms import RigidTransform, rot_x, rot_z
+
+from .lidar import POINT_DTYPE, SECTOR_DEG, Vlp16
+from .people import HEAD, N_PARTS
+from .radiometry import AgcState, ThermalSensor, radiance_to_temp_c, scene_radiance
+from .raycast import HitBuffer, RayGrid, cast_into
+from .scenarios import ScenarioSpec
+
+__all__ = ["PERSON_ID0", "Rig", "SimFrame", "Simulator"]
+
+log = logging.getLogger(__name__)
+
+#: Ids of people's primitives in the id buffer: ``PERSON_ID0 + 100·person + part``.
+PERSON_ID0 = 1000
+_STREAM_FPN, _STREAM_FRAME, _STREAM_LIDAR, _STREAM_RGB = 1, 2, 3, 4
+
+
+@dataclass(frozen=True)
+class Rig:
+    """The robot's sensor rig (defaults: the paper's Pocket2 + VLP-16 at about 1 m).
+
+    Attributes:
+        width, height, hfov_deg, dist: thermal camera (square pixels, centred principal point,
+            OpenCV ``k1, k2, p1, p2, k3`` — mild barrel distortion by default).
+        fps: thermal frame rate.
+        camera_height_m, camera_pitch_deg: mounting (pitch > 0 looks down).
+        lidar_offset_m: LiDAR optical centre relative to the camera's, base axes (x forward,
+            y left, z up); default 10 cm to the left, i.e. beside the camera.
+        parallax_filter: passed to ``points_to_depth`` for the dataset's depth maps.
+    """
+
+    width: int = 256
+    height: int = 192
+    hfov_deg: float = 50.0
+    dist: tuple[float, ...] = (-0.08, 0.015, 0.0, 0.0, 0.0)
+    fps: float = 25.0
+    camera_height_m: float = 1.0
+    camera_pitch_deg: float = 0.0
+    lidar_offset_m: tuple[float, float, float] = (0.0, 0.10, 0.0)
+    parallax_filter: bool = True
+    lidar: Vlp16 = field(default_factory=Vlp16)
+    thermal: ThermalSensor = field(default_factory=ThermalSensor)
+
+    def camera(self) -> PinholeCamera:
+        return PinholeCamera.from_fov(self.width, self.height, self.hfov_deg, self.dist)
+
+    def T_base_cam(self) -> RigidTransform:  # noqa: N802 (T_a_b: the project convention)
+        # Camera axes (x right, y down, z forward) expressed in the base frame, then pitched.
+        R = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+        R = R @ rot_x(np.deg2rad(-self.camera_pitch_deg))
+        return RigidTransform(R, np.array([0.0, 0.0, self.camera_height_m]))
+
+    def T_base_lidar(self) -> RigidTransform:  # noqa: N802
+        off = np.asarray(self.lidar_offset_m, dtype=np.float64)
+        return RigidTransform(np.eye(3), np.array([0.0, 0.0, self.camera_height_m]) + off)
+
+    def T_cam_lidar(self) -> RigidTransform:  # noqa: N802
+        return self.T_base_cam().inverse() @ self.T_base_lidar()
+
+    def to_dict(self) -> dict:
+        L, th = self.lidar, self.thermal
+        return {
+            "width": self.width,
+            "height": self.height,
+            "hfov_deg": self.hfov_deg,
+            "dist": list(self.dist),
+            "fps": self.fps,
+            "camera_height_m": self.camera_height_m,
+            "camera_pitch_deg": self.camera_pitch_deg,
+            "lidar_offset_m": list(self.lidar_offset_m),
+            "parallax_filter": self.parallax_filter,
+            "lidar": {
+                "model": "VLP-16",
+                "rpm": L.rpm,
+                "range_noise_m": L.range_noise_m,
+                "min_range_m": L.min_range_m,
+                "max_range_m": L.max_range_m,
+                "dropout": L.dropout,
+                "cut_deg": L.cut_deg,
+                "t0_ns": L.t0_ns,
+            },
+            "thermal": {
+                "netd_k": th.netd_k,
+                "fpn_pixel_k": th.fpn_pixel_k,
+                "fpn_column_k": th.fpn_column_k,
+                "psf_sigma_px": th.psf_sigma_px,
+                "vignetting": th.vignetting,
+            },
+        }
+
+
+@dataclass
+class SimFrame:
+    """One simulated frame.
+
+    Attributes:
+        index, t_ns: frame number and time (ns).
+        tir: ``(H, W)`` uint16 raw counts (centikelvin); ``agc``: ``(H, W)`` uint8 AGC video.
+        depth_m: ``(H, W)`` float32 sparse LiDAR depth (camera z, metres, 0 = no return).
+        depth_true_m: ``(H, W)`` float32 dense true depth (camera z, metres, 0 = nothing).
+        ids: ``(H, W)`` int32 object ids (static ids < 1000, people ``1000 + 100·k + part``).
+        box_xywh: ``(4,)`` tight box of the target's visible pixels, ``nan`` when absent.
+        visible_fraction: visible / unoccluded target pixels × in-view fraction of its extent.
+        visible_px, alone_px: target pixels visible, and covered with nobody in the way.
+        target_xyz_cam: ``(3,)`` target torso centre in the camera frame, metres.
+        temp_c: ``(H, W)`` float32 noiseless apparent temperature (for tests and figures).
+        rgb: ``(H, W, 3)`` uint8 visible image when requested.
+        lidar_points: the LiDAR points paired with the frame (``POINT_DTYPE``, LiDAR frame at
+            frame time).
+    """
+
+    index: int
+    t_ns: int
+    tir: np.ndarray
+    agc: np.ndarray
+    depth_m: np.ndarray
+    depth_true_m: np.ndarray
+    ids: np.ndarray
+    box_xywh: np.ndarray
+    visible_fraction: float
+    visible_px: int
+    alone_px: int
+    target_xyz_cam: np.ndarray
+    temp_c: np.ndarray
+    lidar_points: np.ndarray
+    rgb: np.ndarray | None = None
+
+
+def _pose_transform(x: float, y: float, yaw: float) -> RigidTransform:
+    return RigidTransform(rot_z(yaw), np.array([x, y, 0.0]))
+
+
+class Simulator:
+    """Renders one :class:`ScenarioSpec` with a :class:`Rig`; frames are deterministic in ``seed``.
+
+    Args:
+        spec: the scenario (scene, people, robot path).
+        rig: sensors and mounting.
+        seed: seed of all sensor noise.
+        rgb_lighting: also render a visible image under this lighting (``lit``, ``dim``,
+            ``dark``, ``backlit``), or ``None``.
+    """
+
+    def __init__(
+        self,
+        spec: ScenarioSpec,
+        rig: Rig | None = None,
+        seed: int = 0,
+        rgb_lighting: str | None = None,
+    ) -> None:
+        self.spec = spec
+        self.rig = rig or Rig()
+        self.seed = int(seed)
+        self.rgb_lighting = rgb_lighting
+        self.camera = self.rig.camera()
+        self.T_base_cam = self.rig.T_base_cam()
+        self.T_base_lidar = self.rig.T_base_lidar()
+        self.T_cam_lidar = self.rig.T_cam_lidar()
+        H, W = self.camera.height, self.camera.width
+        u, v = np.meshgrid(np.arange(W, dtype=np.float64), np.arange(H, dtype=np.float64))
+        xn, yn = self.camera.undistort_normalized(
+            (u - self.camera.cx) / self.camera.fx, (v - self.camera.cy) / self.camera.fy
+        )
+        self._dirs_cam = np.stack([xn, yn, np.ones_like(xn)], -1)  # z = 1: t is the depth
+        self._cam_bounds = (xn.min(0), xn.max(0), yn.min(1), yn.max(1))
+        self._static_prims, self._static_ids = spec.scene.static_primitives()
+        self._tables = spec.scene.tables()
+        self._fpn = self.rig.thermal.fixed_pattern(
+            H, W, np.random.default_rng([self.seed, _STREAM_FPN])
+        )
+        self._vig = self.rig.thermal.vignetting_gain(H, W)
+        self._agc = AgcState()
+        self._static_cache: tuple | None = None
+        self._sector_cache: dict[tuple[int, int], np.ndarray] = {}
+        self._people_L = self._people_radiance()
+        self._fov_sectors = self._camera_sectors()
+
+    # -- camera ------------------------------------------------------------------------------------
+    def T_world_cam(self, t_s: float) -> RigidTransform:  # noqa: N802
+        x, y, yaw = self.spec.robot.poses(t_s)
+        return _pose_transform(x, y, yaw) @ self.T_base_cam
+
+    def _camera_grid(self, T_wc: RigidTransform) -> RayGrid:
+        d = self._dirs_cam @ T_wc.R.T
+        dx, dy, dz = (np.ascontiguousarray(d[..., i], dtype=np.float32) for i in range(3))
+        o = T_wc.t
+        return RayGrid(
+            dx,
+            dy,
+            dz,
+            float(o[0]),
+            float(o[1]),
+            float(o[2]),
+            T_wc.R.T,
+            o,
+            bounds_xy=self._cam_bounds,
+        )
+
+    def _static_render(self, grid: RayGrid) -> tuple[HitBuffer, np.ndarray, np.ndarray]:
+        """Static hits, their apparent-temperature field and radiance (the scene without people)."""
+        buf = cast_into(HitBuffer.empty(grid.shape), grid, self._static_prims, self._static_ids)
+        ids = np.maximum(buf.ids, 0)
+        t = np.where(np.isfinite(buf.t), buf.t, 0).astype(np.float32)
+        temp = self.spec.scene.surface_temp_c(
+            ids, grid.ox + t * grid.dx, grid.oy + t * grid.dy, grid.oz + t * grid.dz
+        )
+        L = scene_radiance(temp, self._tables["emissivity"][ids], self.spec.scene.ambient_c)
+        return buf, temp, L
+
+    def _people_radiance(self) -> np.ndarray:
+        """Radiance per person id (index ``id − PERSON_ID0``); slot 99 of each person is hair."""
+        people = self.spec.scene.people
+        L = np.zeros(100 * max(len(people), 1), np.float32)
+        for k, p in enumerate(people):
+            s = p.spec
+            L[100 * k : 100 * k + N_PARTS] = scene_radiance(
+                s.part_temps_c(), s.part_emissivity(), self.spec.scene.ambient_c
+            )
+            L[100 * k + 99] = scene_radiance(
+                s.hair_c, s.cloth_emissivity, self.spec.scene.ambient_c
+            )
+        return L
+
+    def render_camera(self, t_s: float) -> dict[str, np.ndarray | float]:
+        """Ids, true depth, radiance, temperature and target masks at time ``t_s``."""
+        T_wc = self.T_world_cam(t_s)
+        grid = self._camera_grid(T_wc)
+        if self._static_cache is not None:
+            static, static_temp, static_L = self._static_cache
+        else:
+            static, static_temp, static_L = self._static_render(grid)
+            if self.spec.robot.is_static:
+                self._static_cache = (static, static_temp, static_L)
+        people = self.spec.scene.people
+        posed = [p.primitives(t_s) for p in people]
+        alone = HitBuffer.empty(grid.shape)
+        if posed:
+            cast_into(alone, grid, posed[0][0], [PERSON_ID0 + j for j in range(N_PARTS)])
+        both = alone.copy()
+        for k in range(1, len(posed)):
+            cast_into(both, grid, posed[k][0], [PERSON_ID0 + 100 * k + j for j in range(N_PARTS)])
+        front = both.t < static.t
+        ids = np.where(front, both.ids, static.ids)
+        depth = np.where(front, both.t, static.t)
+        L = static_L.copy()
+        temp = static_temp.copy()
+        if front.any():
+            pid = both.ids[front] - PERSON_ID0
+            L[front] = self._people_L[pid]
+            for k, (prims, pose) in enumerate(posed):
+                head = front & (both.ids == PERSON_ID0 + 100 * k + HEAD)
+                if not head.any():
+                    continue
+                tt = both.t[head]
+                hit = np.stack(
+                    [
+                        grid.ox + tt * grid.dx[head],
+                        grid.oy + tt * grid.dy[head],
+                        grid.oz + tt * grid.dz[head],
+                    ],
+                    -1,
+                )
+                hair = people[k].head_is_hair(pose, hit, prims[HEAD])
+                Lh = L[head]
+                Lh[hair] = self._people_L[100 * k + 99]
+                L[head] = Lh
+            # Apparent temperature of a grey body = brightness temperature of its radiance.
+            temp[front] = radiance_to_temp_c(L[front])
+        vis = front & (both.ids >= PERSON_ID0) & (both.ids < PERSON_ID0 + 100)
+        return {
+            "ids": ids,
+            "depth": np.where(np.isfinite(depth), depth, 0).astype(np.float32),
+            "L": L,
+            "temp": temp,
+            "vis": vis,
+            "alone": np.isfinite(alone.t),
+            "T_wc": T_wc,
+            "posed": posed,
+        }
+
+    def _in_view_fraction(self, prims: list, T_wc: RigidTransform) -> float:
+        """Fraction of the target's projected extent (its AABB's image box) inside the image."""
+        lo = np.min([p.bounds()[0] for p in prims], axis=0)
+        hi = np.max([p.bounds()[1] for p in prims], axis=0)
+        corners = np.array(
+            [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+        )
+        pc = T_wc.inverse().apply(corners)
+        pc = pc[pc[:, 2] > 0.05]
+        if len(pc) == 0:
+            return 0.0
+        c = self.camera
+        u = c.fx * pc[:, 0] / pc[:, 2] + c.cx + 0.5
+        v = c.fy * pc[:, 1] / pc[:, 2] + c.cy + 0.5
+        full = (u.max() - u.min()) * (v.max() - v.min())
+        iu = max(0.0, min(u.max(), c.width) - max(u.min(), 0.0))
+        iv = max(0.0, min(v.max(), c.height) - max(v.min(), 0.0))
+        return float(iu * iv / full) if full > 0 else 0.0
+
+    # -- LiDAR -------------------------------------------------------------------------------------
+    def _camera_sectors(self) -> tuple[int, ...]:
+        """Sectors whose azimuths can fall in (or within 3° of) the camera's field of view."""
+        d = self._dirs_cam
+        border = np.concatenate([d[0], d[-1], d[:, 0], d[:, -1]])
+        dl = border @ self.T_cam_lidar.R  # camera → LiDAR frame (R_cam_lidar^T)
+        az = np.rad2deg(np.arctan2(-dl[:, 1], dl[:, 0]))
+        grid = np.arange(az.min() - 3.0, az.max() + 3.0 + 1e-9, 1.0)
+        return tuple(sorted(set(self.rig.lidar.sector_of_azimuth(grid).tolist())))
+
+    def _lidar_poses(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per-time LiDAR poses: yaw ``(n,)`` and origins ``(n, 3)`` in the world."""
+        P = self.spec.robot.poses(t_s)
+        c, s = np.cos(P[:, 2]), np.sin(P[:, 2])
+        tb = self.T_base_lidar.t
+        org = np.stack(
+            [
+                P[:, 0] + c * tb[0] - s * tb[1],
+                P[:, 1] + s * tb[0] + c * tb[1],
+                np.full(len(P), tb[2]),
+            ],
+            -1,
+        )
+        return P[:, 2], org
+
+    def lidar_sector(self, sweep: int, sector: int) -> np.ndarray:
+        """Points of one sector (``POINT_DTYPE``, LiDAR frame at each firing time, time order)."""
+        key = (sweep, sector)
+        if key in self._sector_cache:
+            return self._sector_cache[key]
+        L = self.rig.lidar
+        k0, k1 = L.sector_firings(sweep, sector)
+        t_ns, az = L.firing_grid(k0, k1)
+        dL = L.directions(az)
+        zoff = L.ring_z_offsets_m()[:, None]
+        yaw, org = self._lidar_poses(t_ns[0] * 1e-9)  # pose per firing sequence
+        c, s = np.cos(yaw)[None], np.sin(yaw)[None]
+        dx = (c * dL[..., 0] - s * dL[..., 1]).astype(np.float32)
+        dy = (s * dL[..., 0] + c * dL[..., 1]).astype(np.float32)
+        dz = dL[..., 2].astype(np.float32)
+        static = self.spec.robot.is_static
+        shape = dx.shape
+        ox = np.broadcast_to(org[None, :, 0], shape).astype(np.float32)
+        oy = np.broadcast_to(org[None, :, 1], shape).astype(np.float32)
+        oz = (org[None, :, 2] + zoff).astype(np.float32)
+        t_mid = L.sector_mid_ns(sweep, sector) * 1e-9
+        mid = len(yaw) // 2
+        ac = np.deg2rad(L.cut_deg + SECTOR_DEG * (sector + 0.5)) + 0.0
+        zp = np.array([np.cos(ac), -np.sin(ac), 0.0])
+        yp = np.array([0.0, 0.0, -1.0])
+        R_pl = np.stack([np.cross(yp, zp), yp, zp])
+        R_wl = rot_z(float(yaw[mid]))
+        grid = RayGrid(
+            dx,
+            dy,
+            dz,
+            ox,
+            oy,
+            oz,
+            R_pl @ R_wl.T,
+            org[mid],
+            pad=1 if static else 3,
+            margin_m=0.03 if static else 0.15,
+        )
+        buf = cast_into(HitBuffer.empty(shape), grid, self._static_prims, self._static_ids)
+        people = self.spec.scene.people
+        for k, p in enumerate(people):
+            prims, _ = p.primitives(t_mid)
+            cast_into(buf, grid, prims, [PERSON_ID0 + 100 * k + j for j in range(N_PARTS)])
+        is_person = buf.ids >= PERSON_ID0
+        sid = np.clip(buf.ids, 0, len(self._tables["reflectivity"]) - 1)
+        owner = np.where(is_person, (buf.ids - PERSON_ID0) // 100, -1)
+        refl_people = np.array([p.spec.reflectivity for p in people] + [0.0], np.float32)
+        refl = np.where(is_person, refl_people[owner], self._tables["reflectivity"][sid])
+        drop = np.where(is_person, 0.0, self._tables["dropout"][sid])
+        rng = np.random.default_rng([self.seed, _STREAM_LIDAR, sweep + (1 << 20), sector])
+        r, intensity, keep = L.measure(buf.t.astype(np.float64), refl, drop, rng)
+        rr = r[keep]
+        d = dL[keep]
+        pts = np.empty(int(keep.sum()), POINT_DTYPE)
+        pts["x"] = rr * d[:, 0]
+        pts["y"] = rr * d[:, 1]
+        pts["z"] = rr * d[:, 2] + np.broadcast_to(zoff, shape)[keep]
+        pts["intensity"] = intensity[keep]
+        pts["ring"] = np.broadcast_to(np.arange(16)[:, None], shape)[keep]
+        pts["t_ns"] = t_ns[keep]
+        pts["label"] = owner[keep]
+        pts = pts[np.argsort(pts["t_ns"], kind="stable")]
+        self._sector_cache[key] = pts
+        if len(self._sector_cache) > 64:
+            self._sector_cache.pop(next(iter(self._sector_cache)))
+        return pts
+
+    def nearest_pass(self, t_ns: int) -> int:
+        """Sweep whose camera-field pass is nearest in time to ``t_ns``."""
+        L = self.rig.lidar
+        frac = (np.mean(self._fov_sectors) + 0.5) / (360.0 / SECTOR_DEG)
+        return int(np.round((t_ns - L.t0_ns) / L.sweep_ns - frac))
+
+    def frame_points(self, t_ns: int) -> np.ndarray:
+        """Camera-field points of the nearest pass, deskewed into the LiDAR frame at ``t_ns``."""
+        s = self.nearest_pass(t_ns)
+        pts = np.concatenate([self.lidar_sector(s, j) for j in self._fov_sectors])
+        if self.spec.robot.is_static or len(pts) == 0:
+            return pts
+        yaw_i, org_i = self._lidar_poses(pts["t_ns"] * 1e-9)
+        yaw_f, org_f = self._lidar_poses(np.array([t_ns * 1e-9]))
+        c, s_ = np.cos(yaw_i), np.sin(yaw_i)
+        wx = c * pts["x"] - s_ * pts["y"] + org_i[:, 0]
+        wy = s_ * pts["x"] + c * pts["y"] + org_i[:, 1]
+        wz = pts["z"] + org_i[:, 2]
+        cf, sf = np.cos(yaw_f[0]), np.sin(yaw_f[0])
+        rx, ry = wx - org_f[0, 0], wy - org_f[0, 1]
+        out = pts.copy()
+        out["x"] = cf * rx + sf * ry
+        out["y"] = -sf * rx + cf * ry
+        out["z"] = wz - org_f[0, 2]
+        return out
+
+    # -- frames ------------------------------------------------------------------------------------
+    def frame_t_ns(self, index: int) -> int:
+        return round(index * 1e9 / self.rig.fps)
+
+    def frame(self, index: int) -> SimFrame:
+        """Render frame ``index`` (any order; the AGC adapts in call order)."""
+        from tirdtrack.convert.projection import points_to_depth
+
+        t_ns = self.frame_t_ns(index)
+        t_s = t_ns * 1e-9
+        cam = self.render_camera(t_s)
+        rng = np.random.default_rng([self.seed, _STREAM_FRAME, index])
+        tir = self.rig.thermal.counts(cam["L"], self._fpn, self._vig, rng)
+        vis = cam["vis"]
+        n_vis, n_alone = int(vis.sum()), int(cam["alone"].sum())
+        posed = cam["posed"]
+        T_wc = cam["T_wc"]
+        box = np.full(4, np.nan)
+        frac = 0.0
+        xyz = np.full(3, np.nan)
+        if posed:
+            torso = posed[0][0][2]
+            xyz = T_wc.inverse().apply(np.asarray(torso.center))
+            if n_alone:
+                frac = n_vis / n_alone * self._in_view_fraction(posed[0][0], T_wc)
+        if n_vis and frac >= 0.1:
+            rows = np.flatnonzero(vis.any(axis=1))
+            cols = np.flatnonzero(vis.any(axis=0))
+            box = np.array(
+                [cols[0], rows[0], cols[-1] + 1 - cols[0], rows[-1] + 1 - rows[0]], dtype=np.float64
+            )
+        pts = self.frame_points(t_ns)
+        xyz_l = np.stack([pts["x"], pts["y"], pts["z"]], -1).astype(np.float64)
+        depth = points_to_depth(
+            xyz_l,
+            self.camera,
+            self.T_cam_lidar,
+            min_range_m=self.rig.lidar.min_range_m,
+            max_range_m=self.rig.lidar.max_range_m,
+            parallax_filter=self.rig.parallax_filter,
+        )
+        rgb = None
+        if self.rgb_lighting is not None:
+            from .rgb import render_rgb
+
+            rgb = render_rgb(
+                self, cam, self.rgb_lighting, np.random.default_rng([self.seed, _STREAM_RGB, index])
+            )
+        return SimFrame(
+            index,
+            t_ns,
+            tir,
+            self._agc(tir),
+            depth.astype(np.float32),
+            cam["depth"],
+            cam["ids"],
+            box,
+            float(frac),
+            n_vis,
+            n_alone,
+            xyz,
+            cam["temp"],
+            pts,
+            rgb,
+        )
+
+    def frames(self, n_frames: int) -> Iterator[SimFrame]:
+        for i in range(n_frames):
+            yield self.frame(i)
+
+    def sweeps(self, n_frames: int) -> Iterator[tuple[int, np.ndarray]]:
+        """Full 360° sweeps covering the frames' time span: ``(sweep index, points)``."""
+        L = self.rig.lidar
+        t_last = self.frame_t_ns(n_frames - 1)
+        s0 = int(np.floor((0 - 50_000_000 - L.t0_ns) / L.sweep_ns))
+        s1 = int(np.floor((t_last + 50_000_000 - L.t0_ns) / L.sweep_ns))
+        for s in range(s0, s1 + 1):
+            yield s, np.concatenate([self.lidar_sector(s, j) for j in range(int(360 / SECTOR_DEG))])
