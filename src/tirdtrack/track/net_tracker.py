@@ -1,0 +1,160 @@
+"""``NetTracker``: the learned tracker around a :class:`~tirdtrack.models.TrackerNet`.
+
+Per frame (stark.md §2.3): crop the search region around the previous state with the one crop
+geometry of :mod:`tirdtrack.core.crop` (the same for every modality, depth resized by nearest
+neighbour), encode each modality with the model's fixed ``InputEncoding``, run the network
+against the cached template tokens, map the box back to the image and clip it (STARK
+``clip_box``, margin 10 px). STARK-ST template update: every ``update_interval`` frames, if
+the presence score exceeds ``update_threshold``, the dynamic template slot is re-encoded around the
+new box. Lost handling: when the score falls below ``lost_threshold`` the state keeps the last
+confident box, the reported score is the low network score, and the search factor grows by
+``widen_factor`` per lost frame (up to ``max_search_factor``) until the target is found again.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+import torch
+
+from tirdtrack.core.crop import (
+    CropParams,
+    box_from_crop,
+    clip_box_margin,
+    crop_mask,
+    crop_modalities,
+    crop_params,
+)
+from tirdtrack.core.modality import InputEncoding, encode
+from tirdtrack.core.sequence import Frame
+
+from .base import Tracker
+
+__all__ = ["NetTracker"]
+
+
+class NetTracker(Tracker):
+    """Track with a ``TrackerNet``.
+
+    Args:
+        net: the network (``tirdtrack.models.build_model`` / ``load_checkpoint``); put in eval mode.
+        encoding: the model config's input encoding (``ModelConfig.encoding``).
+        device: where the network runs (``"cpu"``, ``"cuda:0"``, a ``torch.device``); injected.
+        update_interval: frames between dynamic-template updates (STARK-ST 200; 0 = never). Only
+            used when the network has more than one template slot.
+        update_threshold: minimum presence score for a template update (STARK-ST 0.5).
+        lost_threshold: below this score the target counts as lost.
+        widen_factor: search-factor multiplier per consecutive lost frame (1 = no widening).
+        max_search_factor: cap on the widened search factor.
+        clip_margin_px: STARK ``clip_box`` margin.
+    """
+
+    name = "net"
+
+    def __init__(
+        self,
+        net: Any,
+        encoding: InputEncoding,
+        device: str | torch.device = "cpu",
+        update_interval: int = 200,
+        update_threshold: float = 0.5,
+        lost_threshold: float = 0.3,
+        widen_factor: float = 1.0,
+        max_search_factor: float = 8.0,
+        clip_margin_px: float = 10.0,
+    ) -> None:
+        super().__init__()
+        self.device = torch.device(device)
+        self.net = net.to(self.device).eval()
+        self.encoding = encoding
+        self.modalities = tuple(net.modalities)
+        self.update_interval = int(update_interval)
+        self.update_threshold = float(update_threshold)
+        self.lost_threshold = float(lost_threshold)
+        self.widen_factor = float(widen_factor)
+        self.max_search_factor = float(max(max_search_factor, net.search_factor))
+        self.clip_margin_px = float(clip_margin_px)
+        self._state = np.zeros(4)
+        self._cache: Any = None
+        self._frame_id = 0
+        self._lost = 0
+        #: seconds spent inside the network on the last frame (for the overhead benchmark)
+        self.last_net_time_s = 0.0
+
+    def _inputs(
+        self, frame: Frame, params: CropParams
+    ) -> tuple[dict[str, torch.Tensor], torch.Tensor | None]:
+        images = {m: frame.get(m) for m in self.modalities}
+        missing = [m for m, v in images.items() if v is None]
+        if missing:
+            raise ValueError(
+                f"net tracker: frame {frame.index} lacks {missing}; the model needs "
+                f"{list(self.modalities)}"
+            )
+        crops = crop_modalities(images, params)
+        tir_enc = self.meta.tir if self.meta is not None else None
+        tensors = {
+            m: encode(m, crops[m], self.encoding, tir_enc).to(self.device) for m in self.modalities
+        }
+        width, height = self.image_size
+        left, top, right, bottom = params.padding(width, height)
+        mask = None
+        if left or top or right or bottom:
+            mask = torch.from_numpy(crop_mask(params, width, height))[None].to(self.device)
+        return tensors, mask
+
+    def _template(self, frame: Frame, box: np.ndarray) -> tuple[dict[str, torch.Tensor], Any]:
+        params = crop_params(box, self.net.template_factor, self.net.template_size)
+        return self._inputs(frame, params)
+
+    @torch.inference_mode()
+    def _initialize(self, frame: Frame, box_xywh: np.ndarray) -> None:
+        template, mask = self._template(frame, box_xywh)
+        self._cache = self.net.encode_template(template, mask)
+        self._state = box_xywh.copy()
+        self._frame_id = 0
+        self._lost = 0
+
+    @property
+    def search_factor(self) -> float:
+        """The current search factor (the model's, widened while the target is lost)."""
+        return min(self.net.search_factor * self.widen_factor**self._lost, self.max_search_factor)
+
+    @torch.inference_mode()
+    def _track(self, frame: Frame) -> tuple[np.ndarray, float]:
+        self._frame_id += 1
+        width, height = self.image_size
+        params = crop_params(self._state, self.search_factor, self.net.search_size)
+        search, mask = self._inputs(frame, params)
+        t0 = time.perf_counter()
+        out = self.net.forward_search(self._cache, search, mask)
+        box_norm = out["boxes"][0].detach().float().cpu().numpy()
+        logits = out.get("score_logits")
+        score = 1.0 if logits is None else float(torch.sigmoid(logits.reshape(-1)[0]).cpu())
+        self.last_net_time_s = time.perf_counter() - t0
+        box = box_from_crop(box_norm.astype(np.float64), params)
+        if not np.all(np.isfinite(box)) or not math.isfinite(score):
+            # a diverged network must never leak NaN into results: treat as lost
+            score, box = 0.0, self._state.copy()
+        box = clip_box_margin(box, width, height, self._margin())
+        if score < self.lost_threshold:
+            self._lost += 1
+            return self._state.copy(), score
+        self._lost = 0
+        self._state = box
+        if (
+            self.net.num_templates > 1
+            and self.update_interval > 0
+            and self._frame_id % self.update_interval == 0
+            and score > self.update_threshold
+        ):
+            template, tmask = self._template(frame, box)
+            self._cache = self.net.update_template(self._cache, 1, template, tmask)
+        return box.copy(), score
+
+    def _margin(self) -> float:
+        # STARK's 10 px margin is meant for large images; never more than a quarter of a small one
+        return min(self.clip_margin_px, 0.25 * min(self.image_size))

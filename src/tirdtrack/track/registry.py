@@ -1,0 +1,91 @@
+"""The tracker registry: ``--tracker identity|hotblob|net`` → a :class:`Tracker`.
+
+A :class:`TrackerSpec` is a plain, picklable description (name, checkpoint, device, options) so the
+runner can rebuild the tracker inside each worker process; :func:`build_tracker` is the one map
+from a spec to constructor arguments. The registry is filled here, explicitly.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .base import Tracker
+
+__all__ = ["TRACKERS", "TrackerSpec", "build_tracker"]
+
+
+@dataclass(frozen=True)
+class TrackerSpec:
+    """What to build: ``name`` from :data:`TRACKERS`, a checkpoint for ``net``, the device, and
+    keyword options for the tracker's constructor (e.g. ``{"threshold": "otsu"}``)."""
+
+    name: str
+    checkpoint: str | Path | None = None
+    device: str = "cpu"
+    options: Mapping[str, Any] = field(default_factory=dict)
+
+
+def _identity(spec: TrackerSpec) -> Tracker:
+    from .baselines import IdentityTracker
+
+    return IdentityTracker(**dict(spec.options))
+
+
+def _hotblob(spec: TrackerSpec) -> Tracker:
+    from .baselines import HotBlob
+
+    return HotBlob(**dict(spec.options))
+
+
+def _net(spec: TrackerSpec) -> Tracker:
+    if spec.checkpoint is None:
+        raise ValueError("tracker 'net' needs a checkpoint (--model CKPT)")
+    path = Path(spec.checkpoint)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: checkpoint not found")
+    from tirdtrack.config.schema import TrackConfig
+    from tirdtrack.models import load_checkpoint
+
+    from .net_tracker import NetTracker
+
+    net, cfg = load_checkpoint(path)
+    defaults = TrackConfig()
+    opts = {
+        "update_interval": defaults.update_interval,
+        "update_threshold": defaults.update_threshold,
+        "lost_threshold": defaults.lost_threshold,
+        "widen_factor": defaults.widen_factor,
+        "max_search_factor": defaults.max_search_factor,
+        "clip_margin_px": defaults.clip_margin_px,
+    }
+    opts.update(spec.options)
+    return NetTracker(net, cfg.encoding, spec.device, **opts)
+
+
+#: tracker name → builder; ``net`` is the learned tracker (needs ``--model``).
+TRACKERS: dict[str, Callable[[TrackerSpec], Tracker]] = {
+    "identity": _identity,
+    "hotblob": _hotblob,
+    "net": _net,
+}
+
+
+def build_tracker(spec: TrackerSpec) -> Tracker:
+    """Build the tracker ``spec`` names.
+
+    Raises:
+        ValueError: an unknown name (the known ones are listed) or bad options.
+        FileNotFoundError: a missing checkpoint.
+    """
+    builder = TRACKERS.get(spec.name)
+    if builder is None:
+        raise ValueError(f"unknown tracker {spec.name!r}; expected one of {sorted(TRACKERS)}")
+    try:
+        return builder(spec)
+    except TypeError as exc:  # an option the constructor does not take
+        raise ValueError(
+            f"tracker {spec.name!r}: bad options {dict(spec.options)}: {exc}"
+        ) from None

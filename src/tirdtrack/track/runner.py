@@ -1,0 +1,174 @@
+"""Run a tracker over a dataset and write result files (``tirdtrack track``).
+
+Each sequence is initialised on frame 0 with its ground-truth box and tracked to the end; the
+runner writes ``<seq>.txt``, ``<seq>_confidence.value``, ``<seq>_time.txt`` and ``<seq>_range.txt``
+(:mod:`tirdtrack.io.results`). Finished sequences (a box file with the right line count) are
+skipped on a rerun, so an interrupted job resumes where it stopped; every finished sequence is on
+disk even if a later one fails. With ``workers > 1`` sequences run in parallel processes (spawned,
+so CUDA and torch threads behave), each building its tracker once from a picklable
+:class:`~tirdtrack.track.registry.TrackerSpec`. Times are the seconds spent in ``initialize`` /
+``track`` per frame (pytracking's convention: frame loading is not the tracker's time).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import multiprocessing as mp
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from tirdtrack.core.sequence import Sequence as TrackSequence
+from tirdtrack.io.results import SequenceResult, has_results, write_results
+
+from .base import Tracker
+from .registry import TrackerSpec, build_tracker
+
+__all__ = ["RunSummary", "run_dataset", "track_sequence"]
+
+log = logging.getLogger(__name__)
+
+
+def track_sequence(
+    tracker: Tracker,
+    seq: TrackSequence,
+    on_frame: Callable[[int], None] | None = None,
+) -> SequenceResult:
+    """Track ``seq`` from its frame-0 ground truth; returns boxes, scores, times, range, bearing.
+
+    Raises:
+        ValueError: the sequence has no ground-truth box in frame 0.
+    """
+    n = len(seq)
+    init = np.asarray(seq.gt_xywh[0], dtype=np.float64)
+    if not np.all(np.isfinite(init)):
+        raise ValueError(f"{seq.path or seq.name}: frame 0 has no ground-truth box to start from")
+    wanted = tuple(m for m in (*tracker.modalities, "depth") if seq.has(m))
+    boxes = np.empty((n, 4))
+    score = np.empty(n)
+    time_s = np.empty(n)
+    range_m = np.full(n, np.nan)
+    bearing = np.full(n, np.nan)
+    for i in range(n):
+        frame = seq.frame(i, wanted)
+        t0 = time.perf_counter()
+        res = tracker.initialize(frame, init, seq.meta) if i == 0 else tracker.track(frame)
+        time_s[i] = time.perf_counter() - t0
+        boxes[i], score[i], range_m[i], bearing[i] = (
+            res.box_xywh,
+            res.score,
+            res.range_m,
+            res.bearing_rad,
+        )
+        if on_frame is not None:
+            on_frame(1)
+    return SequenceResult(boxes, score, time_s, range_m, bearing)
+
+
+@dataclass
+class RunSummary:
+    """What a run did: sequences tracked now, skipped as finished, and frames tracked."""
+
+    tracked: list[str] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+    frames: int = 0
+    seconds: float = 0.0
+
+    @property
+    def fps(self) -> float:
+        return self.frames / self.seconds if self.seconds > 0 else math.nan
+
+
+# worker-process state: the tracker is built once per worker, not once per sequence
+_WORKER_TRACKER: Tracker | None = None
+
+
+def _worker_init(spec: TrackerSpec, threads: int) -> None:
+    global _WORKER_TRACKER
+    import torch
+
+    torch.set_num_threads(threads)
+    _WORKER_TRACKER = build_tracker(spec)
+
+
+def _worker_run(seq_path: str, out_dir: str) -> tuple[str, int, float]:
+    from tirdtrack.io.dataset import open_sequence
+
+    assert _WORKER_TRACKER is not None
+    seq = open_sequence(seq_path)
+    res = track_sequence(_WORKER_TRACKER, seq)
+    write_results(out_dir, seq.name, res)
+    return seq.name, len(seq), float(res.time_s.sum())
+
+
+def run_dataset(
+    spec: TrackerSpec,
+    sequences: Sequence[TrackSequence],
+    out_dir: str | Path,
+    workers: int = 1,
+    overwrite: bool = False,
+    progress: bool = True,
+) -> RunSummary:
+    """Track every sequence and write its result files into ``out_dir``.
+
+    Args:
+        spec: which tracker (built once per process).
+        sequences: opened sequences; with ``workers > 1`` each must have a ``path`` to reopen.
+        out_dir: results folder (created).
+        workers: parallel processes over sequences (1 = in this process).
+        overwrite: track sequences that already have complete results again.
+        progress: show a tqdm bar over frames.
+    """
+    from tqdm import tqdm
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = RunSummary()
+    todo = []
+    for seq in sequences:
+        if not overwrite and has_results(out, seq.name, len(seq)):
+            summary.skipped.append(seq.name)
+        else:
+            todo.append(seq)
+    if summary.skipped:
+        log.info("%d sequences already finished in %s, skipped", len(summary.skipped), out)
+    total = sum(len(s) for s in todo)
+    bar = tqdm(total=total, unit="frame", disable=not progress or not todo, desc=spec.name)
+    try:
+        if workers <= 1 or len(todo) <= 1:
+            tracker = build_tracker(spec)
+            for seq in todo:
+                res = track_sequence(tracker, seq, bar.update)
+                write_results(out, seq.name, res)
+                summary.tracked.append(seq.name)
+                summary.frames += len(seq)
+                summary.seconds += float(res.time_s.sum())
+                log.info("%s: %d frames, %.1f fps", seq.name, len(seq), len(seq) / res.time_s.sum())
+        else:
+            missing = [s.name for s in todo if not s.path]
+            if missing:
+                raise ValueError(
+                    f"workers > 1 needs sequences read from disk; no path for {missing}"
+                )
+            import os
+
+            threads = max(1, (os.cpu_count() or 1) // workers)
+            ctx = mp.get_context("spawn")
+            with ProcessPoolExecutor(
+                workers, mp_context=ctx, initializer=_worker_init, initargs=(spec, threads)
+            ) as pool:
+                futures = [pool.submit(_worker_run, str(s.path), str(out)) for s in todo]
+                for fut in as_completed(futures):
+                    name, n, seconds = fut.result()
+                    bar.update(n)
+                    summary.tracked.append(name)
+                    summary.frames += n
+                    summary.seconds += seconds
+    finally:
+        bar.close()
+    return summary

@@ -1,0 +1,161 @@
+"""NetTracker: map-back round trip, an untrained tiny model, template update and lost handling."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import torch
+from blobworld import H, W, blob_sequence
+
+from tirdtrack.config.model import (
+    BackboneConfig,
+    HeadConfig,
+    InputEncoding,
+    ModelConfig,
+    TransformerConfig,
+)
+from tirdtrack.core.boxes import xywh_to_cxcywh
+from tirdtrack.core.crop import box_to_crop, crop_params
+from tirdtrack.models import build_model, save_checkpoint
+from tirdtrack.track.net_tracker import NetTracker
+from tirdtrack.track.registry import TrackerSpec, build_tracker
+from tirdtrack.track.runner import track_sequence
+
+torch.set_num_threads(1)
+
+
+def tiny_config(**kw: object) -> ModelConfig:
+    args: dict[str, object] = {
+        "name": "tiny_tird",
+        "modalities": ("tir", "depth"),
+        "num_templates": 2,
+        "template_size": 32,
+        "search_size": 64,
+        "backbone": BackboneConfig("resnet18", ("all",), True),
+        "transformer": TransformerConfig(32, 2, 1, 1, 64, 0.0),
+        "head": HeadConfig(channels=16, score_head=True),
+        "encoding": InputEncoding(tir_min=6500.0, tir_max=8500.0, depth_max_m=8.0),
+    }
+    args.update(kw)
+    return ModelConfig(**args)  # type: ignore[arg-type]
+
+
+class OracleNet(torch.nn.Module):
+    """Stands in for a TrackerNet: returns whatever crop-normalised box the test sets."""
+
+    modalities = ("tir",)
+    template_size, search_size = 32, 64
+    template_factor, search_factor = 2.0, 4.0
+    num_templates = 1
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.answer = np.zeros(4)
+        self.searches: list[dict] = []
+
+    def encode_template(self, template, mask=None):
+        return SimpleNamespace(template=template)
+
+    def forward_search(self, cache, search, mask=None):
+        self.searches.append(search)
+        box = torch.tensor(self.answer, dtype=torch.float32)[None]
+        return {"boxes": box, "score_logits": torch.tensor([4.0])}
+
+
+def test_box_mapped_into_search_crop_and_back_is_unchanged() -> None:
+    seq = blob_sequence(10)
+    net = OracleNet()
+    tracker = NetTracker(net, InputEncoding(tir_min=6500.0, tir_max=8500.0), clip_margin_px=0.0)
+    tracker.initialize(seq.frame(0), seq.gt_xywh[0], seq.meta)
+    state = seq.gt_xywh[0]
+    for i in range(1, 10):
+        params = crop_params(state, net.search_factor, net.search_size)
+        net.answer = xywh_to_cxcywh(box_to_crop(seq.gt_xywh[i], params)) / net.search_size
+        out = tracker.track(seq.frame(i))
+        # float32 network output: exact to float32 resolution in crop units
+        np.testing.assert_allclose(out.box_xywh, seq.gt_xywh[i], atol=1e-4)
+        state = out.box_xywh
+    assert net.searches[0]["tir"].shape == (1, 1, 64, 64)
+
+
+def test_untrained_tiny_model_gives_finite_in_image_boxes() -> None:
+    torch.manual_seed(0)
+    cfg = tiny_config()
+    tracker = NetTracker(
+        build_model(cfg),
+        cfg.encoding,
+        "cpu",
+        update_interval=3,
+        update_threshold=0.0,
+        lost_threshold=0.0,
+    )
+    seq = blob_sequence(8)
+    res = track_sequence(tracker, seq)
+    b = res.boxes_xywh
+    assert np.all(np.isfinite(b)) and np.all(np.isfinite(res.confidence))
+    assert np.all((res.confidence >= 0) & (res.confidence <= 1))
+    assert (
+        np.all(b[:, :2] >= 0) and np.all(b[:, 0] + b[:, 2] <= W) and np.all(b[:, 1] + b[:, 3] <= H)
+    )
+    assert np.all(b[:, 2:] > 0)
+
+
+def test_template_update_replaces_the_dynamic_slot_only() -> None:
+    torch.manual_seed(0)
+    cfg = tiny_config()
+    tracker = NetTracker(
+        build_model(cfg), cfg.encoding, update_interval=2, update_threshold=0.0, lost_threshold=0.0
+    )
+    seq = blob_sequence(4)
+    tracker.initialize(seq.frame(0), seq.gt_xywh[0], seq.meta)
+    first = [t.clone() for t in tracker._cache.tokens]
+    tracker.track(seq.frame(1))
+    assert torch.equal(tracker._cache.tokens[1], first[1])  # frame 1: not an update frame
+    tracker.track(seq.frame(2))
+    assert torch.equal(tracker._cache.tokens[0], first[0])  # the initial template is kept
+    assert not torch.equal(tracker._cache.tokens[1], first[1])
+
+
+def test_lost_keeps_last_box_and_widens_search() -> None:
+    torch.manual_seed(0)
+    cfg = tiny_config()
+    tracker = NetTracker(
+        build_model(cfg), cfg.encoding, lost_threshold=1.01, widen_factor=1.5, max_search_factor=8.0
+    )
+    seq = blob_sequence(6)
+    tracker.initialize(seq.frame(0), seq.gt_xywh[0], seq.meta)
+    factors = []
+    for i in range(1, 6):
+        out = tracker.track(seq.frame(i))
+        np.testing.assert_array_equal(out.box_xywh, seq.gt_xywh[0])
+        assert out.score < 1.01
+        factors.append(tracker.search_factor)
+    assert factors == pytest.approx([7.5, 8.0, 8.0, 8.0, 8.0])
+
+
+@pytest.mark.xfail(
+    raises=ValueError,
+    strict=False,
+    reason="models.checkpoint.versions() stores torch.__version__ (a TorchVersion object), "
+    "which torch.load(weights_only=True) refuses; reported to engineer models",
+)
+def test_registry_builds_net_from_checkpoint(tmp_path: Path) -> None:
+    cfg = tiny_config()
+    path = save_checkpoint(tmp_path / "tiny.pt", build_model(cfg), cfg, {})
+    tracker = build_tracker(TrackerSpec("net", path, "cpu", {"update_interval": 5}))
+    assert isinstance(tracker, NetTracker) and tracker.update_interval == 5
+    assert tracker.modalities == ("tir", "depth")
+
+
+def test_registry_errors(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="unknown tracker"):
+        build_tracker(TrackerSpec("siamfc"))
+    with pytest.raises(FileNotFoundError, match="checkpoint not found"):
+        build_tracker(TrackerSpec("net", tmp_path / "none.pt"))
+    with pytest.raises(ValueError, match="needs a checkpoint"):
+        build_tracker(TrackerSpec("net"))
+    with pytest.raises(ValueError, match="bad options"):
+        build_tracker(TrackerSpec("hotblob", options={"colour": 1}))
