@@ -52,8 +52,9 @@ FORMAT_VERSION = 1
 
 def versions() -> dict[str, str]:
     """Versions recorded in every checkpoint."""
-    return {"tirdtrack": __version__, "torch": torch.__version__,
-            "torchvision": torchvision.__version__}
+    # str(): torch.__version__ is a TorchVersion, which weights_only loading refuses.
+    return {"tirdtrack": str(__version__), "torch": str(torch.__version__),
+            "torchvision": str(torchvision.__version__)}
 
 
 def _plain(value: Any) -> Any:
