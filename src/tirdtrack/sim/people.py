@@ -306,7 +306,9 @@ class Person:
             elif name == "pelvis":
                 prims.append(
                     Ellipsoid(
-                        world(pelvis + np.array([0.0, 0.0, 0.01 * h])), R, (0.11 * k * w, 0.165 * k * w, 0.09 * h)
+                        world(pelvis + np.array([0.0, 0.0, 0.01 * h])),
+                        R,
+                        (0.11 * k * w, 0.165 * k * w, 0.09 * h),
                     )
                 )
             elif name.startswith("foot"):

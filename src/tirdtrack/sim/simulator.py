@@ -8,11 +8,12 @@ count, hence its visible fraction, comes for free.
 
 The VLP-16 is simulated sector by sector (30° of azimuth, see :mod:`.lidar`) with per-point
 firing times; only the sectors that can fall into the camera's field of view are cast unless full
-sweeps are asked for. Each thermal frame is paired with the camera-field pass of the sweep whose
-pass time is nearest (always within ±50 ms: a sweep takes 100 ms), its points are deskewed to the
-frame time with the robot's true pose (perfect odometry; a no-op when the robot stands), and
-projected with the project's LiDAR → depth code
-(:func:`tirdtrack.convert.projection.points_to_depth`).
+sweeps are asked for. Each thermal frame is paired with the points fired within ±50 ms of it (one
+rotation, so every direction exactly once) by the project's own sync code
+(:func:`tirdtrack.convert.sync.sync_points`), deskewed to the frame time with the robot's true pose
+(perfect odometry; nothing to do when the robot stands), and projected with the project's LiDAR →
+depth code (:func:`tirdtrack.convert.projection.points_to_depth`), exactly as a recorded log is
+converted.
 
 World frame: x, y on the floor, z up. Base frame: x forward, y left, z up on the floor under the
 camera. Every random draw comes from a generator seeded by ``(seed, stream, index)``, so frames,
@@ -27,10 +28,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from tirdtrack.convert.projection import points_to_depth
+from tirdtrack.convert.sync import SyncedPoints, sync_points
+from tirdtrack.convert.sync import Trajectory as SyncTrajectory
 from tirdtrack.core.camera import PinholeCamera
 from tirdtrack.core.transforms import RigidTransform, rot_x, rot_z
+from tirdtrack.io.pointcloud import PointCloud
 
-from .lidar import POINT_DTYPE, SECTOR_DEG, Vlp16
+from .lidar import N_SECTORS, POINT_DTYPE, SECTOR_DEG, Vlp16
 from .people import HEAD, N_PARTS
 from .radiometry import AgcState, ThermalSensor, radiance_to_temp_c, scene_radiance
 from .raycast import HitBuffer, RayGrid, cast_into
@@ -135,8 +140,8 @@ class SimFrame:
         target_xyz_cam: ``(3,)`` target torso centre in the camera frame, metres.
         temp_c: ``(H, W)`` float32 noiseless apparent temperature (for tests and figures).
         rgb: ``(H, W, 3)`` uint8 visible image when requested.
-        lidar_points: the LiDAR points paired with the frame (``POINT_DTYPE``, LiDAR frame at
-            frame time).
+        lidar_xyz: ``(M, 3)`` float32 LiDAR points paired with the frame (LiDAR frame at the
+            frame time); ``lidar_dt_ns``: ``(M,)`` their firing time minus the frame time.
     """
 
     index: int
@@ -152,7 +157,8 @@ class SimFrame:
     alone_px: int
     target_xyz_cam: np.ndarray
     temp_c: np.ndarray
-    lidar_points: np.ndarray
+    lidar_xyz: np.ndarray
+    lidar_dt_ns: np.ndarray
     rgb: np.ndarray | None = None
 
 
@@ -420,40 +426,54 @@ class Simulator:
             self._sector_cache.pop(next(iter(self._sector_cache)))
         return pts
 
-    def nearest_pass(self, t_ns: int) -> int:
-        """Sweep whose camera-field pass is nearest in time to ``t_ns``."""
+    def pass_cloud(self, sweep: int, full: bool = False) -> PointCloud:
+        """One sweep as a :class:`PointCloud`: its camera-field sectors, or all when ``full``."""
+        sectors = range(N_SECTORS) if full else self._fov_sectors
+        pts = np.concatenate([self.lidar_sector(sweep, j) for j in sectors])
         L = self.rig.lidar
-        frac = (np.mean(self._fov_sectors) + 0.5) / (360.0 / SECTOR_DEG)
-        return int(np.round((t_ns - L.t0_ns) / L.sweep_ns - frac))
+        stamp = int(pts["t_ns"][0]) if len(pts) else int(L.t0_ns + sweep * L.sweep_ns)
+        xyz = np.stack([pts["x"], pts["y"], pts["z"]], -1)
+        return PointCloud(
+            xyz,
+            pts["intensity"].copy(),
+            pts["ring"].astype(np.int16),
+            (pts["t_ns"] - stamp) * 1e-9,
+            stamp,
+        )
 
-    def frame_points(self, t_ns: int) -> np.ndarray:
-        """Camera-field points of the nearest pass, deskewed into the LiDAR frame at ``t_ns``."""
-        s = self.nearest_pass(t_ns)
-        pts = np.concatenate([self.lidar_sector(s, j) for j in self._fov_sectors])
-        if self.spec.robot.is_static or len(pts) == 0:
-            return pts
-        yaw_i, org_i = self._lidar_poses(pts["t_ns"] * 1e-9)
-        yaw_f, org_f = self._lidar_poses(np.array([t_ns * 1e-9]))
-        c, s_ = np.cos(yaw_i), np.sin(yaw_i)
-        wx = c * pts["x"] - s_ * pts["y"] + org_i[:, 0]
-        wy = s_ * pts["x"] + c * pts["y"] + org_i[:, 1]
-        wz = pts["z"] + org_i[:, 2]
-        cf, sf = np.cos(yaw_f[0]), np.sin(yaw_f[0])
-        rx, ry = wx - org_f[0, 0], wy - org_f[0, 1]
-        out = pts.copy()
-        out["x"] = cf * rx + sf * ry
-        out["y"] = -sf * rx + cf * ry
-        out["z"] = wz - org_f[0, 2]
-        return out
+    def _trajectory(self, t0_ns: int, t1_ns: int) -> SyncTrajectory | None:
+        """True ``T_world_lidar`` poses for deskewing (None when the robot stands still)."""
+        if self.spec.robot.is_static:
+            return None
+        t_ns = np.arange(t0_ns - 200_000_000, t1_ns + 200_000_000, 5_000_000, dtype=np.int64)
+        yaw, org = self._lidar_poses(t_ns * 1e-9)
+        return SyncTrajectory(t_ns, np.stack([rot_z(float(a)) for a in yaw]), org)
+
+    def synced(self, indices: list[int]) -> Iterator[SyncedPoints]:
+        """LiDAR points paired with frames ``indices`` (increasing) by the project's sync code."""
+        L = self.rig.lidar
+        t = np.array([self.frame_t_ns(i) for i in indices], dtype=np.int64)
+        s0 = int(np.floor((t[0] - L.sweep_ns / 2 - L.t0_ns) / L.sweep_ns)) - 1
+
+        def clouds() -> Iterator[PointCloud]:
+            s = s0
+            while True:
+                yield self.pass_cloud(s)
+                s += 1
+
+        return sync_points(
+            t,
+            clouds(),
+            rotation_period_ns=round(L.sweep_ns),
+            trajectory=self._trajectory(int(t[0]), int(t[-1])),
+        )
 
     # -- frames ------------------------------------------------------------------------------------
     def frame_t_ns(self, index: int) -> int:
         return round(index * 1e9 / self.rig.fps)
 
-    def frame(self, index: int) -> SimFrame:
+    def frame(self, index: int, synced: SyncedPoints | None = None) -> SimFrame:
         """Render frame ``index`` (any order; the AGC adapts in call order)."""
-        from tirdtrack.convert.projection import points_to_depth
-
         t_ns = self.frame_t_ns(index)
         t_s = t_ns * 1e-9
         cam = self.render_camera(t_s)
@@ -477,8 +497,9 @@ class Simulator:
             box = np.array(
                 [cols[0], rows[0], cols[-1] + 1 - cols[0], rows[-1] + 1 - rows[0]], dtype=np.float64
             )
-        pts = self.frame_points(t_ns)
-        xyz_l = np.stack([pts["x"], pts["y"], pts["z"]], -1).astype(np.float64)
+        if synced is None:
+            synced = next(iter(self.synced([index])))
+        xyz_l = synced.xyz.astype(np.float64)
         depth = points_to_depth(
             xyz_l,
             self.camera,
@@ -508,13 +529,15 @@ class Simulator:
             n_alone,
             xyz,
             cam["temp"],
-            pts,
+            synced.xyz,
+            synced.dt_ns,
             rgb,
         )
 
     def frames(self, n_frames: int) -> Iterator[SimFrame]:
-        for i in range(n_frames):
-            yield self.frame(i)
+        """Frames ``0..n_frames-1`` in order (the LiDAR is cast once per sweep)."""
+        for i, sp in zip(range(n_frames), self.synced(list(range(n_frames))), strict=True):
+            yield self.frame(i, sp)
 
     def sweeps(self, n_frames: int) -> Iterator[tuple[int, np.ndarray]]:
         """Full 360° sweeps covering the frames' time span: ``(sweep index, points)``."""
@@ -523,4 +546,4 @@ class Simulator:
         s0 = int(np.floor((0 - 50_000_000 - L.t0_ns) / L.sweep_ns))
         s1 = int(np.floor((t_last + 50_000_000 - L.t0_ns) / L.sweep_ns))
         for s in range(s0, s1 + 1):
-            yield s, np.concatenate([self.lidar_sector(s, j) for j in range(int(360 / SECTOR_DEG))])
+            yield s, np.concatenate([self.lidar_sector(s, j) for j in range(N_SECTORS)])

@@ -1,0 +1,239 @@
+"""Write simulated sequences and suites in the project format, plus the raw sensor streams.
+
+Sequence folder (through :func:`tirdtrack.io.sequence_folder.write_sequence`): ``tir/`` raw
+16-bit counts (centikelvin, ``meta.json`` declares counts → °C), ``depth/`` the projected sparse
+LiDAR depth, optional ``rgb/``, ``groundtruth.txt``, ``per_frame.npz`` (``visible_fraction``
+``(N,)`` float32, ``target_xyz_cam`` ``(N, 3)`` float32 metres, ``visible_px`` ``(N,)`` int32) and
+``meta.json``. The simulator adds ``depth_true/NNNNNN.png`` (dense true camera-z depth, uint16 mm,
+0 = nothing), declared in ``meta.extra["depth_true"]``.
+
+``raw/`` (with ``raw=True``): ``thermal/NNNNNN.png`` uint16 counts and ``thermal_agc/NNNNNN.png``
+uint8 AGC video with ``thermal/times.csv`` (``index,t_ns``); ``lidar/NNNNNN.npy`` one full sweep
+each (structured :data:`~tirdtrack.sim.lidar.POINT_DTYPE`: x, y, z, intensity, ring, t_ns,
+label) with ``lidar/sweeps.csv`` (``file,sweep,t_first_ns,t_last_ns,n_points``); and
+``calibration.yaml`` in the format of :mod:`tirdtrack.io.calibration`.
+
+Nothing written depends on the wall clock, so the same call twice gives identical bytes.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from tirdtrack import __version__
+from tirdtrack.core.sequence import SequenceMeta
+from tirdtrack.io.calibration import Calibration, save_calibration
+from tirdtrack.io.images import write_image
+from tirdtrack.io.sequence_folder import frame_name, write_sequence
+
+from .radiometry import tir_encoding
+from .scenarios import build_scenario, suite_plan
+from .simulator import Rig, Simulator
+
+__all__ = ["DEPTH_TRUE_DIR", "simulate_sequence", "simulate_suite"]
+
+log = logging.getLogger(__name__)
+
+DEPTH_TRUE_DIR = "depth_true"
+RGB_LIGHTING = ("lit", "dim", "dark", "backlit")
+
+
+def simulate_sequence(
+    out_dir: str | Path,
+    scenario: str,
+    seed: int,
+    n_frames: int,
+    *,
+    rig: Rig | None = None,
+    rgb: str | None = None,
+    raw: bool = False,
+    name: str | None = None,
+    extra_tags: tuple[str, ...] = (),
+) -> Path:
+    """Simulate one sequence of ``scenario`` and write it to ``out_dir``.
+
+    Args:
+        out_dir: sequence folder to create (must not hold a sequence yet).
+        scenario: a name from :data:`tirdtrack.sim.scenarios.SCENARIOS`.
+        seed: scene, people, paths and noise all derive from it.
+        n_frames: number of thermal frames (25 fps by default).
+        rig: sensor rig (default :class:`Rig`).
+        rgb: also render visible images under this lighting (lit, dim, dark, backlit).
+        raw: also write the raw streams under ``raw/``.
+        name: sequence name (default: the folder name).
+        extra_tags: tags added to the scenario's (a suite adds its own name).
+
+    Returns:
+        The sequence folder.
+    """
+    if n_frames < 1:
+        raise ValueError(f"simulate: --frames must be >= 1, got {n_frames}")
+    if rgb is not None and rgb not in RGB_LIGHTING:
+        raise ValueError(f"simulate: lighting {rgb!r}; expected one of {', '.join(RGB_LIGHTING)}")
+    out = Path(out_dir)
+    if (out / "meta.json").exists():
+        raise ValueError(f"{out}: already holds a sequence (meta.json exists); not overwriting")
+    rig = rig or Rig()
+    spec = build_scenario(scenario, seed, n_frames / rig.fps)
+    sim = Simulator(spec, rig, seed, rgb)
+    H, W = rig.height, rig.width
+    tir = np.empty((n_frames, H, W), np.uint16)
+    depth = np.empty((n_frames, H, W), np.float32)
+    rgbs = np.empty((n_frames, H, W, 3), np.uint8) if rgb else None
+    gt = np.full((n_frames, 4), np.nan)
+    vis_frac = np.zeros(n_frames, np.float32)
+    vis_px = np.zeros(n_frames, np.int32)
+    xyz = np.full((n_frames, 3), np.nan, np.float32)
+    t_ns = []
+    (out / DEPTH_TRUE_DIR).mkdir(parents=True, exist_ok=True)
+    if raw:
+        for sub in ("thermal", "thermal_agc", "lidar"):
+            (out / "raw" / sub).mkdir(parents=True, exist_ok=True)
+    for f in sim.frames(n_frames):
+        i = f.index
+        tir[i], depth[i], gt[i] = f.tir, f.depth_m, f.box_xywh
+        vis_frac[i], vis_px[i], xyz[i] = f.visible_fraction, f.visible_px, f.target_xyz_cam
+        if rgbs is not None:
+            rgbs[i] = f.rgb
+        t_ns.append(f.t_ns)
+        true_mm = np.clip(np.rint(f.depth_true_m * 1000.0), 0, 65535).astype(np.uint16)
+        write_image(out / DEPTH_TRUE_DIR / frame_name(i), true_mm)
+        if raw:
+            write_image(out / "raw" / "thermal" / frame_name(i), f.tir)
+            write_image(out / "raw" / "thermal_agc" / frame_name(i), f.agc)
+    camera = sim.camera
+    meta = SequenceMeta(
+        name=name or out.name,
+        n_frames=n_frames,
+        width=W,
+        height=H,
+        fps=rig.fps,
+        t_ns=tuple(t_ns),
+        tir=tir_encoding(),
+        depth_scale_m=0.001,
+        depth_kind="sparse",
+        camera=camera,
+        T_cam_lidar=sim.T_cam_lidar,
+        tags=tuple(dict.fromkeys(("simulated", scenario, *spec.tags, *extra_tags))),
+        attributes={
+            "scenario": scenario,
+            "room": spec.scene.kind,
+            **spec.params,
+            "contrast_k": list(spec.contrast_k),
+            "rgb_lighting": rgb,
+        },
+        provenance={
+            "generator": "tirdtrack.sim",
+            "version": __version__,
+            "scenario": scenario,
+            "seed": int(seed),
+            "frames": n_frames,
+            "rig": rig.to_dict(),
+            "command": _command(scenario, seed, n_frames, rgb, raw),
+        },
+        extra={
+            DEPTH_TRUE_DIR: {
+                "folder": DEPTH_TRUE_DIR,
+                "format": "uint16 png",
+                "scale_m": 0.001,
+                "content": "dense true camera-z depth, 0 = none",
+            },
+            "per_frame": {
+                "visible_fraction": "visible / unoccluded target pixels x in-view "
+                "fraction of its extent",
+                "visible_px": "target pixels visible",
+                "target_xyz_cam": "target torso centre, camera frame, metres",
+            },
+            "lidar": {
+                "model": "VLP-16",
+                "rpm": rig.lidar.rpm,
+                "sync": "±half rotation",
+                "parallax_filter": rig.parallax_filter,
+            },
+        },
+    )
+    write_sequence(
+        out,
+        meta,
+        gt,
+        iter(tir),
+        iter(depth),
+        None if rgbs is None else iter(rgbs),
+        per_frame={"visible_fraction": vis_frac, "visible_px": vis_px, "target_xyz_cam": xyz},
+    )
+    if raw:
+        _write_raw(out / "raw", sim, n_frames, t_ns)
+    log.info(
+        "simulated %s (%s, seed %d): %d frames, target absent in %d",
+        out,
+        scenario,
+        seed,
+        n_frames,
+        int(np.isnan(gt[:, 0]).sum()),
+    )
+    return out
+
+
+def _command(scenario: str, seed: int, n: int, rgb: str | None, raw: bool) -> str:
+    parts = [f"tirdtrack simulate --scenario {scenario} --seed {seed} --frames {n}"]
+    if rgb:
+        parts.append(f"--rgb {rgb}")
+    if raw:
+        parts.append("--raw")
+    return " ".join(parts)
+
+
+def _write_raw(raw: Path, sim: Simulator, n_frames: int, t_ns: list[int]) -> None:
+    lines = ["index,t_ns"] + [f"{i},{t}" for i, t in enumerate(t_ns)]
+    (raw / "thermal" / "times.csv").write_text("\n".join(lines) + "\n")
+    rows = ["file,sweep,t_first_ns,t_last_ns,n_points"]
+    for k, (s, pts) in enumerate(sim.sweeps(n_frames)):
+        fname = f"{k:06d}.npy"
+        np.save(raw / "lidar" / fname, pts, allow_pickle=False)
+        rows.append(f"{fname},{s},{int(pts['t_ns'][0])},{int(pts['t_ns'][-1])},{len(pts)}")
+    (raw / "lidar" / "sweeps.csv").write_text("\n".join(rows) + "\n")
+    save_calibration(raw / "calibration.yaml", Calibration(sim.camera, sim.T_cam_lidar, 0))
+
+
+def simulate_suite(
+    out_dir: str | Path,
+    suite: str,
+    seed: int,
+    n_sequences: int,
+    n_frames: int,
+    *,
+    rig: Rig | None = None,
+    rgb: str | None = None,
+    raw: bool = False,
+) -> list[Path]:
+    """A dataset of ``n_sequences`` with a balanced scenario mix and ``list.txt``.
+
+    Sequence seeds derive from ``(suite, seed, index)`` (:func:`~.scenarios.sequence_seed`), so
+    train, val and test never share a scene.
+    """
+    from tirdtrack.io.dataset import write_dataset_list
+
+    if n_sequences < 1:
+        raise ValueError(f"simulate: --sequences must be >= 1, got {n_sequences}")
+    root = Path(out_dir)
+    root.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, scenario, seq_seed in suite_plan(suite, seed, n_sequences):
+        paths.append(
+            simulate_sequence(
+                root / name,
+                scenario,
+                seq_seed,
+                n_frames,
+                rig=rig,
+                rgb=rgb,
+                raw=raw,
+                name=name,
+                extra_tags=(suite,),
+            )
+        )
+    write_dataset_list(root, [p.name for p in paths])
+    return paths
