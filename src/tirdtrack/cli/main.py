@@ -23,6 +23,8 @@ from tirdtrack import __version__
 COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("inspect", "tirdtrack.cli.inspect_cmd", "validate a sequence or dataset and summarise it"),
     ("eval", "tirdtrack.cli.eval_cmd", "score result folders: tables, plots, per-scenario breakdown"),
+    ("track", "tirdtrack.cli.track_cmd", "run a tracker over a dataset and write result files"),
+    ("simulate", "tirdtrack.cli.simulate_cmd", "synthetic TIR + VLP-16 sequences with exact truth"),
 )
 
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
