@@ -1,0 +1,99 @@
+"""``tirdtrack track --model CKPT --dataset DIR --out RESULTS [--workers N] [--tracker NAME]``.
+
+Runs a tracker (the learned ``net`` from a checkpoint, or a baseline: ``hotblob``, ``identity``)
+over every sequence of a dataset and writes result files; finished sequences are skipped on rerun.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def _option(text: str) -> tuple[str, object]:
+    key, sep, raw = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    value: object = raw
+    low = raw.strip().lower()
+    if low in ("true", "false"):
+        value = low == "true"
+    else:
+        for cast in (int, float):
+            try:
+                value = cast(raw)
+                break
+            except ValueError:
+                continue
+    return key.strip(), value
+
+
+def add_parser(
+    subparsers: argparse._SubParsersAction, name: str, help_text: str
+) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        name,
+        help=help_text,
+        description=(
+            "Track every sequence of a dataset from its frame-0 box and write <seq>.txt, "
+            "<seq>_confidence.value, <seq>_time.txt and <seq>_range.txt into the results folder. "
+            "Sequences with complete results are skipped, so an interrupted run resumes."
+        ),
+    )
+    p.add_argument("--model", type=Path, metavar="CKPT", help="checkpoint for --tracker net")
+    p.add_argument(
+        "--tracker",
+        default=None,
+        help="net (needs --model), hotblob or identity (default: net with --model, else error)",
+    )
+    p.add_argument(
+        "--dataset",
+        type=Path,
+        required=True,
+        help="dataset folder (with list.txt) or a single sequence folder",
+    )
+    p.add_argument("--out", type=Path, required=True, metavar="RESULTS", help="results folder")
+    p.add_argument("--workers", type=int, default=1, help="parallel processes (default 1)")
+    p.add_argument(
+        "--device", default="cpu", help="torch device for net, e.g. cuda:0 (default cpu)"
+    )
+    p.add_argument(
+        "--opt",
+        type=_option,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="tracker option, e.g. --opt update_interval=25 --opt threshold=otsu; repeatable",
+    )
+    p.add_argument("--overwrite", action="store_true", help="track finished sequences again")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from tirdtrack.io.dataset import open_path
+    from tirdtrack.track.registry import TRACKERS, TrackerSpec
+    from tirdtrack.track.runner import run_dataset
+
+    name = args.tracker or ("net" if args.model is not None else None)
+    if name is None:
+        raise ValueError(f"give --model CKPT or --tracker (one of {', '.join(sorted(TRACKERS))})")
+    if name not in TRACKERS:
+        raise ValueError(f"unknown tracker {name!r}; expected one of {', '.join(sorted(TRACKERS))}")
+    if name == "net" and args.model is None:
+        raise ValueError("--tracker net needs --model CKPT")
+    if args.model is not None and not args.model.is_file():
+        raise FileNotFoundError(f"{args.model}: checkpoint not found")
+    if args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    spec = TrackerSpec(name, args.model, args.device, dict(args.opt))
+    sequences = open_path(args.dataset)
+    summary = run_dataset(
+        spec, sequences, args.out, args.workers, args.overwrite, progress=not args.no_progress
+    )
+    print(
+        f"{name}: tracked {len(summary.tracked)} sequences ({summary.frames} frames, "
+        f"{summary.fps:.1f} fps in the tracker), skipped {len(summary.skipped)} finished; "
+        f"results in {args.out}"
+    )
+    return 0

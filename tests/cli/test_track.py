@@ -1,0 +1,92 @@
+"""``tirdtrack track`` then ``tirdtrack eval`` on a small written dataset."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tirdtrack.cli.main import EXIT_BAD_INPUT, main
+from tirdtrack.core.sequence import SequenceMeta, TirEncoding
+from tirdtrack.io.dataset import write_dataset_list
+from tirdtrack.io.results import read_results
+from tirdtrack.io.sequence_folder import write_sequence
+
+N, W, H = 15, 64, 48
+
+
+def _dataset(root: Path) -> Path:
+    """Two sequences of a warm 8×16 block walking right over a noisy 8-bit AGC background."""
+    yy, xx = np.mgrid[0:H, 0:W]
+    for k in range(2):
+        rng = np.random.default_rng(k)
+        gt = np.array([[10.0 + 2 * i, 16.0 + k, 8.0, 16.0] for i in range(N)])
+        tir = []
+        for x, y, w, h in gt:
+            img = 60 + 5 * rng.standard_normal((H, W))
+            img[(xx >= x) & (xx < x + w) & (yy >= y) & (yy < y + h)] += 120
+            tir.append(np.clip(img, 0, 255).astype(np.uint8))
+        meta = SequenceMeta(f"s{k}", N, W, H, tir=TirEncoding(8, "agc"), tags=("walk",))
+        write_sequence(root / f"s{k}", meta, gt, tir)
+    write_dataset_list(root, ["s0", "s1"])
+    return root
+
+
+def test_track_then_eval(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    data = _dataset(tmp_path / "data")
+    for name in ("hotblob", "identity"):
+        out = tmp_path / "res" / name
+        args = ["track", "--tracker", name, "--dataset", str(data), "--out", str(out)]
+        assert main([*args, "--no-progress"]) == 0
+        assert "tracked 2 sequences" in capsys.readouterr().out
+        assert read_results(out, "s0", n_frames=N).boxes_xywh.shape == (N, 4)
+        # a rerun skips the finished sequences
+        assert main([*args, "--no-progress"]) == 0
+        assert "tracked 0 sequences" in capsys.readouterr().out
+    report = tmp_path / "report"
+    code = main(
+        [
+            "eval",
+            str(tmp_path / "res" / "hotblob"),
+            f"base={tmp_path / 'res' / 'identity'}",
+            "--dataset",
+            str(data),
+            "--out",
+            str(report),
+        ]
+    )
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert "| hotblob |" in printed and "| base |" in printed
+    rows = (report / "table.csv").read_text().splitlines()
+    ao = {r.split(",")[0]: float(r.split(",")[1]) for r in rows[1:]}
+    assert ao["hotblob"] > 0.7 > ao["base"]
+    assert (report / "success_plot.png").is_file() and (report / "table.tex").is_file()
+
+
+def test_track_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    data = _dataset(tmp_path / "data")
+    out = str(tmp_path / "r")
+    assert main(["track", "--dataset", str(data), "--out", out]) == EXIT_BAD_INPUT
+    assert "give --model CKPT or --tracker" in capsys.readouterr().err
+    assert main(["track", "--tracker", "kcf", "--dataset", str(data), "--out", out]) == 2
+    assert "unknown tracker 'kcf'" in capsys.readouterr().err
+    missing = tmp_path / "none.pt"
+    assert main(["track", "--model", str(missing), "--dataset", str(data), "--out", out]) == 2
+    assert "none.pt: checkpoint not found" in capsys.readouterr().err
+    code = main(
+        [
+            "track",
+            "--tracker",
+            "hotblob",
+            "--opt",
+            "colour=red",
+            "--dataset",
+            str(data),
+            "--out",
+            out,
+            "--no-progress",
+        ]
+    )
+    assert code == 2 and "bad options" in capsys.readouterr().err
