@@ -14,7 +14,15 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["PointCloud", "read_kitti_bin", "read_npy", "read_pcd", "read_pointcloud"]
+__all__ = [
+    "PointCloud",
+    "cloud_from_struct",
+    "finite_cloud",
+    "read_kitti_bin",
+    "read_npy",
+    "read_pcd",
+    "read_pointcloud",
+]
 
 log = logging.getLogger(__name__)
 
@@ -103,10 +111,11 @@ def read_pcd(path: str | Path) -> PointCloud:
         if f not in names:
             raise ValueError(f"{path}: PCD has no '{f}' field (fields: {list(names)})")
     xyz = np.stack([data["x"], data["y"], data["z"]], axis=1).astype(np.float32).reshape(-1, 3)
-    return finite_cloud(_extras_from_struct(data.reshape(-1), xyz, None), str(path))
+    return finite_cloud(cloud_from_struct(data.reshape(-1), xyz, None), str(path))
 
 
-def _extras_from_struct(data: np.ndarray, xyz: np.ndarray, stamp_ns: int | None) -> PointCloud:
+def cloud_from_struct(data: np.ndarray, xyz: np.ndarray, stamp_ns: int | None) -> PointCloud:
+    """Attach the optional per-point fields of a structured array (intensity, ring, time)."""
     names = data.dtype.names or ()
     inten = next((data[n].astype(np.float32) for n in ("intensity", "i") if n in names), None)
     ring = data["ring"].astype(np.int16) if "ring" in names else None
@@ -135,7 +144,7 @@ def read_npy(path: str | Path) -> PointCloud:
                 raise ValueError(f"{path}: structured array has no '{f}' field")
         a = a.reshape(-1)
         xyz = np.stack([a["x"], a["y"], a["z"]], axis=1).astype(np.float32)
-        return finite_cloud(_extras_from_struct(a, xyz, None), str(path))
+        return finite_cloud(cloud_from_struct(a, xyz, None), str(path))
     if a.ndim != 2 or a.shape[1] < 3:
         raise ValueError(f"{path}: expected an (N, 3+) array, got shape {a.shape}")
     inten = a[:, 3].astype(np.float32) if a.shape[1] > 3 else None
