@@ -93,6 +93,8 @@ def test_detect_layout(tmp_path: Path, tiny_sequence: Make) -> None:
         detect_layout(tmp_path / "empty")
     with pytest.raises(DatasetError, match="not a folder"):
         detect_layout(tmp_path / "absent")
+    with pytest.raises(DatasetError, match=r"looks like a folder of sequences: list them in"):
+        detect_layout(tmp_path)  # holds sequence folders but no list.txt
 
 
 def test_open_sequence_refuses_a_dataset(tiny_sequence: Make, tmp_path: Path) -> None:

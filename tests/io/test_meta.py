@@ -41,8 +41,14 @@ def test_every_field_round_trips_exactly(tmp_path: Path) -> None:
 
 
 def test_minimal_meta_uses_defaults(tmp_path: Path) -> None:
-    d = {"schema_version": 1, "name": "m", "n_frames": 2, "width": 4, "height": 3,
-         "modalities": ["tir"]}
+    d = {
+        "schema_version": 1,
+        "name": "m",
+        "n_frames": 2,
+        "width": 4,
+        "height": 3,
+        "modalities": ["tir"],
+    }
     (tmp_path / "meta.json").write_text(json.dumps(d))
     mf = read_meta(tmp_path / "meta.json")
     assert mf.meta == SequenceMeta("m", 2, 4, 3)
@@ -89,12 +95,21 @@ def test_invalid_json_names_file_line_and_column(tmp_path: Path) -> None:
         ({"depth_scale_m": -1}, None, r"meta\.json: key 'depth_scale_m' must be a positive"),
         ({"modalities": ["tir", "sonar"]}, None, r"meta\.json: 'modalities' must be a list"),
         ({"t_ns": [1, 2]}, None, r"meta\.json: meta tiny: 2 timestamps for 5 frames"),
-        ({"camera": {"fx": -1, "fy": 1, "cx": 1, "cy": 1, "width": 16, "height": 12}}, None,
-         r"meta\.json: camera: focal lengths must be positive"),
-        ({"camera": {"fx": 1, "fy": 1, "cx": 1, "width": 16, "height": 12}}, None,
-         r"meta\.json: 'camera' lacks cy"),
-        ({"T_cam_lidar": {"R": [[1, 0, 0], [0, 1, 0], [0, 0, -1]], "t": [0, 0, 0]}}, None,
-         r"meta\.json: rotation: det\(R\)"),
+        (
+            {"camera": {"fx": -1, "fy": 1, "cx": 1, "cy": 1, "width": 16, "height": 12}},
+            None,
+            r"meta\.json: camera: focal lengths must be positive",
+        ),
+        (
+            {"camera": {"fx": 1, "fy": 1, "cx": 1, "width": 16, "height": 12}},
+            None,
+            r"meta\.json: 'camera' lacks cy",
+        ),
+        (
+            {"T_cam_lidar": {"R": [[1, 0, 0], [0, 1, 0], [0, 0, -1]], "t": [0, 0, 0]}},
+            None,
+            r"meta\.json: rotation: det\(R\)",
+        ),
         ({"tir": {"bit_depth": 12}}, None, r"meta\.json: tir encoding: bit_depth must be 8 or 16"),
     ],
 )

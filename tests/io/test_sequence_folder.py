@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from tinyseq import H, N, W, tiny_data, tiny_meta
 
 from tirdtrack.core.sequence import TirEncoding
@@ -194,8 +196,12 @@ def test_per_frame_file_must_match_meta(tiny_sequence: Make) -> None:
     np.savez(p / "per_frame.npz", visible_fraction=np.zeros(N))
     with pytest.raises(DatasetError, match=r"per_frame\.npz: holds arrays \['visible_fraction'\]"):
         read_sequence(p)
-    np.savez(p / "per_frame.npz", visible_fraction=np.zeros(N - 1), target_xyz_cam=np.zeros(
-        (N, 3)), occluded=np.zeros(N))
+    np.savez(
+        p / "per_frame.npz",
+        visible_fraction=np.zeros(N - 1),
+        target_xyz_cam=np.zeros((N, 3)),
+        occluded=np.zeros(N),
+    )
     with pytest.raises(DatasetError, match=r"array 'visible_fraction' has shape \(4,\)"):
         read_sequence(p)
     meta = json.loads((p / "meta.json").read_text())
@@ -247,3 +253,28 @@ def test_depth_to_metres_is_the_nearest_float32() -> None:
     np.testing.assert_array_equal(depth_to_metres(raw, 0.001), expected)
     assert depth_to_metres(np.array([[3]], dtype=np.uint16), 0.00025)[0, 0] == np.float32(0.00075)
     assert depth_to_metres(np.array([[7]], dtype=np.uint16), 0.003)[0, 0] == np.float32(0.021)
+
+
+def test_sequences_pickle_for_loader_workers(tiny_sequence: Make) -> None:
+    # DataLoader workers (spawn) receive sequences by pickling; loaders must survive it.
+    import pickle
+
+    seq = read_sequence(tiny_sequence())
+    back = pickle.loads(pickle.dumps(seq))
+    np.testing.assert_array_equal(back.load("depth", 4), seq.load("depth", 4))
+
+
+finite = st.floats(-1e6, 1e6, allow_nan=False, allow_subnormal=False)
+positive = st.floats(1e-6, 1e6, allow_nan=False, allow_subnormal=False)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(
+        st.one_of(st.tuples(finite, finite, positive, positive), st.none()), min_size=1, max_size=8
+    )
+)
+def test_groundtruth_round_trip_property(tmp_path_factory: pytest.TempPathFactory, rows) -> None:
+    gt = np.array([r if r is not None else (np.nan,) * 4 for r in rows], dtype=np.float64)
+    p = write_groundtruth(tmp_path_factory.mktemp("gt") / "groundtruth.txt", gt)
+    np.testing.assert_array_equal(read_groundtruth(p, n_frames=len(rows)), gt)

@@ -65,10 +65,24 @@ def detect_layout(path: str | Path) -> str:
         return "got10k"
     if (root / LIST_FILE).is_file():
         return "dataset"
+    hint = ""
+    subdirs = sorted(p.name for p in root.iterdir() if p.is_dir())
+    if any(
+        (root / d / META_FILE).is_file()
+        or (root / d / "groundtruth.txt").is_file()
+        or (root / d / "groundtruth_rect.txt").is_file()
+        or (root / d / "infrared.txt").is_file()
+        for d in subdirs[:50]
+    ):
+        # A folder of sequences without list.txt: say how to make it a dataset, do not guess.
+        hint = (
+            f"; it looks like a folder of sequences: list them in {root / LIST_FILE} "
+            "(tirdtrack.io.write_dataset_list) to read it as a dataset"
+        )
     raise DatasetError(
         f"{root}: no known layout: expected {META_FILE} (tirdtrack), infrared/ + infrared.txt "
         "(RGBT234), color/ + depth/ (DepthTrack), img/ + groundtruth_rect.txt (LSOTB-TIR/PTB-TIR), "
-        f"groundtruth.txt + frames (GOT-10k), or {LIST_FILE} (a dataset)"
+        f"groundtruth.txt + frames (GOT-10k), or {LIST_FILE} (a dataset){hint}"
     )
 
 

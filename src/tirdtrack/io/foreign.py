@@ -123,8 +123,10 @@ class _ForeignLoader:
 
 def _to_gray(img: np.ndarray) -> np.ndarray:
     """One channel of a 3-equal-channel grey image, else its luma (for 3- or 4-channel input)."""
-    if img.shape[2] == 3 and np.array_equal(img[..., 0], img[..., 1]) and np.array_equal(
-        img[..., 0], img[..., 2]
+    if (
+        img.shape[2] == 3
+        and np.array_equal(img[..., 0], img[..., 1])
+        and np.array_equal(img[..., 0], img[..., 2])
     ):
         return np.ascontiguousarray(img[..., 0])
     import cv2
@@ -237,8 +239,15 @@ def read_got10k(path: str | Path, one_based: bool = False) -> Sequence:
             attributes.update(parser.items(section))
         fps = _parse_fps(str(attributes.get("anno_fps", ""))) or fps
     meta = SequenceMeta(
-        name=root.name, n_frames=n, width=w, height=h, fps=fps, tir=None,
-        attributes=attributes, provenance={"layout": "got10k", "source": str(root)}, extra=extra,
+        name=root.name,
+        n_frames=n,
+        width=w,
+        height=h,
+        fps=fps,
+        tir=None,
+        attributes=attributes,
+        provenance={"layout": "got10k", "source": str(root)},
+        extra=extra,
     )
     return Sequence(meta, gt, loaders, per_frame=per_frame, path=str(root))
 
@@ -255,7 +264,11 @@ def read_lsotb(path: str | Path, one_based: bool = False) -> Sequence:
     loaders, n, w, h, tir_dtype = _make_loaders({"tir": numbered_images(root / "img")}, root)
     gt = _shift(read_groundtruth(gt_file, n_frames=n, strict=False), one_based)
     meta = SequenceMeta(
-        name=root.name, n_frames=n, width=w, height=h, tir=_tir_encoding(tir_dtype),
+        name=root.name,
+        n_frames=n,
+        width=w,
+        height=h,
+        tir=_tir_encoding(tir_dtype),
         provenance={"layout": "lsotb", "source": str(root)},
     )
     return Sequence(meta, gt, loaders, path=str(root))
@@ -280,7 +293,11 @@ def read_rgbt234(path: str | Path, one_based: bool = False) -> Sequence:
             read_groundtruth(root / "visible.txt", n_frames=n, strict=False), one_based
         )
     meta = SequenceMeta(
-        name=root.name, n_frames=n, width=w, height=h, tir=_tir_encoding(tir_dtype),
+        name=root.name,
+        n_frames=n,
+        width=w,
+        height=h,
+        tir=_tir_encoding(tir_dtype),
         provenance={"layout": "rgbt234", "source": str(root)},
     )
     return Sequence(meta, gt, loaders, per_frame=per_frame, path=str(root))
@@ -297,7 +314,12 @@ def read_depthtrack(path: str | Path, one_based: bool = False) -> Sequence:
     loaders, n, w, h, _ = _make_loaders(files, root)
     gt = _shift(read_groundtruth(root / "groundtruth.txt", n_frames=n, strict=False), one_based)
     meta = SequenceMeta(
-        name=root.name, n_frames=n, width=w, height=h, tir=None, depth_kind="dense",
+        name=root.name,
+        n_frames=n,
+        width=w,
+        height=h,
+        tir=None,
+        depth_kind="dense",
         provenance={"layout": "depthtrack", "source": str(root)},
     )
     return Sequence(meta, gt, loaders, path=str(root))
