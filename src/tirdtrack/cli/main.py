@@ -24,6 +24,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("inspect", "tirdtrack.cli.inspect_cmd", "validate a sequence or dataset and summarise it"),
     ("eval", "tirdtrack.cli.eval_cmd", "score result folders: tables, plots, per-scenario breakdown"),
     ("track", "tirdtrack.cli.track_cmd", "run a tracker over a dataset and write result files"),
+    ("viz", "tirdtrack.cli.viz_cmd", "render a sequence with tracking results to mp4 or gif"),
     ("simulate", "tirdtrack.cli.simulate_cmd", "synthetic TIR + VLP-16 sequences with exact truth"),
 )
 
