@@ -169,6 +169,15 @@ def test_mismatched_counts(tiny_sequence: Make) -> None:
         read_sequence(p)
 
 
+def test_frame_names_must_be_exact(tiny_sequence: Make) -> None:
+    p = tiny_sequence()
+    write_image(p / "tir" / "2.png", np.zeros((H, W), dtype=np.uint16))
+    with pytest.raises(
+        DatasetError, match=r"tir/2\.png: not a frame name \(frame 2 is 000002\.png\)"
+    ):
+        read_sequence(p)
+
+
 def test_malformed_meta_json(tiny_sequence: Make) -> None:
     p = tiny_sequence()
     text = (p / "meta.json").read_text()

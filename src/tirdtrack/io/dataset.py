@@ -218,6 +218,16 @@ def sample_indices(n_frames: int, k: int) -> np.ndarray:
     return np.unique(np.round(np.linspace(0, n_frames - 1, min(k, n_frames))).astype(np.int64))
 
 
+def _layout_of(seq: Sequence) -> str:
+    """The on-disk layout (a converted sequence's provenance may name its source's layout)."""
+    if seq.path and Path(seq.path).is_dir():
+        try:
+            return detect_layout(seq.path)
+        except DatasetError:
+            pass
+    return str(seq.meta.provenance.get("layout", "tirdtrack"))
+
+
 def summarize_sequence(seq: Sequence, n_sample: int = 8) -> SequenceSummary:
     """Summarise ``seq``, decoding ``n_sample`` evenly spaced depth frames for the fill ratio."""
     idx = sample_indices(len(seq), n_sample)
@@ -234,7 +244,7 @@ def summarize_sequence(seq: Sequence, n_sample: int = 8) -> SequenceSummary:
     tir = seq.meta.tir
     return SequenceSummary(
         name=seq.name,
-        layout=str(seq.meta.provenance.get("layout", "tirdtrack")),
+        layout=_layout_of(seq),
         n_frames=len(seq),
         width=seq.meta.width,
         height=seq.meta.height,

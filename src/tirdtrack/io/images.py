@@ -48,8 +48,8 @@ def _check_complete(path: Path, buf: np.ndarray) -> None:
     """Raise ``DatasetError`` if a PNG or JPEG buffer lacks its end marker."""
     head = buf[:8].tobytes()
     if head.startswith(_PNG_SIGNATURE):
-        tail = buf[-64:].tobytes()
-        if not tail.endswith(_PNG_IEND) and _PNG_IEND not in tail:
+        # IEND normally ends the file; tolerate a few trailing bytes some writers append.
+        if _PNG_IEND not in buf[-64:].tobytes():
             raise DatasetError(
                 f"{path}: truncated PNG ({buf.size} bytes, no IEND chunk at the end)"
             )

@@ -159,6 +159,8 @@ def meta_from_dict(d: Mapping[str, Any], where: str = META_FILE) -> SequenceMeta
     t_ns = fields.get("t_ns", [])
     if not all(isinstance(t, int) and not isinstance(t, bool) for t in t_ns):
         raise _fail(where, "key 't_ns' must be a list of integer nanoseconds")
+    if not all(isinstance(t, str) for t in fields.get("tags", ())):
+        raise _fail(where, "key 'tags' must be a list of strings")
     scale = fields.get("depth_scale_m", 0.001)
     if not (math.isfinite(scale) and scale > 0):
         raise _fail(where, f"key 'depth_scale_m' must be a positive number, got {scale}")
@@ -270,7 +272,10 @@ def write_meta(
         {"file": PER_FRAME_FILE, "arrays": list(per_frame_keys)} if per_frame_keys else None
     )
     try:
+        # Indented for reading, but the per-frame timestamps on one line (not N lines).
+        t_ns = json.dumps(d.pop("t_ns"))
         text = json.dumps(d, indent=2, allow_nan=False, default=_json_default)
+        text = text.replace('\n  "tir": ', f'\n  "t_ns": {t_ns},\n  "tir": ', 1)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{path}: meta of {meta.name!r} is not writable as JSON: {exc}") from None
     path.write_text(text + "\n", encoding="utf-8")

@@ -290,29 +290,33 @@ def write_sequence(
 
 # -- reading -----------------------------------------------------------------------------------
 def _list_frames(folder: Path, n: int) -> list[Path]:
-    """Frame files ``0..n-1`` of one modality folder, or a DatasetError naming the first fault."""
+    """Frame files ``0..n-1`` of one modality folder, or a DatasetError naming the first fault.
+
+    Names must be exactly :func:`frame_name` (``000042.png``); ``42.png`` beside it would make the
+    frame order ambiguous, so any other ``<digits>.png`` is an error too.
+    """
     if not folder.is_dir():
         raise DatasetError(f"{folder}: folder missing (meta.json lists this modality)")
-    indices: dict[int, str] = {}
     with os.scandir(folder) as it:
-        for entry in it:
-            match = _FRAME_RE.match(entry.name)
-            if match:
-                indices[int(match.group(1))] = entry.name
-    missing = [i for i in range(n) if i not in indices]
+        present = {e.name for e in it if _FRAME_RE.match(e.name)}
+    expected = [frame_name(i) for i in range(n)]
+    missing = [i for i, name in enumerate(expected) if name not in present]
     if missing:
         more = f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""
         raise DatasetError(
-            f"{folder / frame_name(missing[0])}: frame {missing[0]} missing{more}; "
+            f"{folder / expected[missing[0]]}: frame {missing[0]} missing{more}; "
             f"meta.json declares {n} frames"
         )
-    extra = sorted(i for i in indices if i >= n)
+    extra = sorted(present.difference(expected))
     if extra:
-        raise DatasetError(
-            f"{folder / indices[extra[0]]}: frame {extra[0]} beyond the {n} frames meta.json "
-            f"declares ({len(extra)} extra files)"
+        index = int(extra[0].split(".")[0])
+        what = (
+            f"frame {index} beyond the {n} frames meta.json declares"
+            if index >= n
+            else (f"not a frame name (frame {index} is {frame_name(index)})")
         )
-    return [folder / indices[i] for i in range(n)]
+        raise DatasetError(f"{folder / extra[0]}: {what} ({len(extra)} unexpected files)")
+    return [folder / name for name in expected]
 
 
 class _FrameLoader:
