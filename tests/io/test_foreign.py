@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from tirdtrack.io import DatasetError
-from tirdtrack.io.dataset import open_sequence
+from tirdtrack.io.dataset import open_sequence, summarize_sequence
 from tirdtrack.io.foreign import (
     numbered_images,
     read_depthtrack,
@@ -207,6 +207,8 @@ def test_foreign_to_project_format_round_trip(shared_data: Path, tmp_path: Path)
     )
     back = read_sequence(out)
     assert back.modalities == ("tir", "rgb") and back.meta.provenance == src.meta.provenance
+    # Provenance still names the source layout; the summary reports the on-disk one.
+    assert summarize_sequence(back).layout == "tirdtrack"
     for i in range(k):
         np.testing.assert_array_equal(back.load("tir", i), src.load("tir", i))
         np.testing.assert_array_equal(back.load("rgb", i), src.load("rgb", i))
