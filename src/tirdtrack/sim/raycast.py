@@ -238,7 +238,8 @@ class Capsule:
             y = wu + t_cyl * du
             body = (disc >= 0) & (y >= 0) & (y <= _F32(length)) & (t_cyl > _EPS)
             # Outside the segment the hit, if any, is on the end sphere of that side.
-            cap_far = y > _F32(length)
+            # A ray parallel to the axis has no cylinder solution: it meets the end it runs to.
+            cap_far = np.where(np.isfinite(y), y > _F32(length), du < 0)
             cx = np.where(cap_far, wx - _F32(axis[0]), wx)
             cy = np.where(cap_far, wy - _F32(axis[1]), wy)
             cz = np.where(cap_far, wz - _F32(axis[2]), wz)

@@ -1,0 +1,167 @@
+"""The simulator's ground truth, thermal contrast, LiDAR depth and determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tirdtrack.core.transforms import RigidTransform
+from tirdtrack.sim.lidar import LASER_STEP_NS
+from tirdtrack.sim.people import Person, PersonSpec, Trajectory
+from tirdtrack.sim.radiometry import tir_encoding
+from tirdtrack.sim.raycast import AABB
+from tirdtrack.sim.scenarios import SCENARIOS, RobotPath, ScenarioSpec, build_scenario
+from tirdtrack.sim.scene import Material, build_room, finalize
+from tirdtrack.sim.simulator import PERSON_ID0, Rig, Simulator
+
+SMALL = Rig(width=128, height=96)
+
+
+def _target_mask(ids: np.ndarray) -> np.ndarray:
+    return (ids >= PERSON_ID0) & (ids < PERSON_ID0 + 100)
+
+
+def _check_box(f) -> None:
+    vis = _target_mask(f.ids)
+    assert int(vis.sum()) == f.visible_px
+    if np.all(np.isfinite(f.box_xywh)):
+        x, y, w, h = f.box_xywh.astype(int)
+        rows, cols = np.flatnonzero(vis.any(1)), np.flatnonzero(vis.any(0))
+        # Tight: the box is exactly the extent of the visible pixels (pixel i covers [i, i+1)).
+        assert (x, y, x + w, y + h) == (cols[0], rows[0], cols[-1] + 1, rows[-1] + 1)
+        assert f.visible_fraction >= 0.1
+    else:
+        assert f.visible_px == 0 or f.visible_fraction < 0.1
+
+
+@pytest.mark.parametrize("name", list(SCENARIOS))
+def test_every_scenario_renders(name: str) -> None:
+    spec = build_scenario(name, 5, 1.0)
+    sim = Simulator(spec, SMALL, seed=5)
+    frames = list(sim.frames(3))
+    for f in frames:
+        assert f.tir.shape == (96, 128) and f.tir.dtype == np.uint16
+        assert f.agc.dtype == np.uint8
+        temp = tir_encoding().counts_to_c(f.tir)
+        assert 5.0 < float(np.median(temp)) < 40.0
+        assert 0.05 < float((f.depth_m > 0).mean()) < 0.3  # 4× the 256×192 fill at half size
+        assert float((f.depth_true_m > 0).mean()) == 1.0  # a closed room: every ray hits
+        _check_box(f)
+    assert spec.target is spec.scene.people[0]
+    assert name in spec.tags[0] or spec.tags
+
+
+def _manual_spec(
+    path_xy: list[tuple[float, float, float]], extra: list | None = None, ambient: float = 21.0
+) -> ScenarioSpec:
+    rng = np.random.default_rng(0)
+    wp = np.array(path_xy, dtype=float)
+    scene = build_room("classroom", rng, ambient, wp[:, 1:], clutter=0.0, heat_sources=0.0)
+    scene.objects.extend(extra or [])
+    scene.people = [Person(PersonSpec(), Trajectory(wp))]
+    finalize(scene, rng)
+    return ScenarioSpec("manual", scene, RobotPath.static(), ("manual",))
+
+
+def test_absent_when_out_of_view_or_fully_occluded() -> None:
+    # Walks from straight ahead at 4 m to far to the right (out of the ±25° view).
+    spec = _manual_spec([(0.0, 4.0, 0.0), (0.4, 4.0, 0.0), (2.0, 4.0, -3.5)])
+    sim = Simulator(spec, SMALL, seed=1)
+    first, last = sim.frame(0), sim.frame(49)
+    assert np.all(np.isfinite(first.box_xywh)) and first.visible_fraction > 0.95
+    assert np.all(np.isnan(last.box_xywh))
+    # A wall-sized panel between robot and target: fully hidden although in view.
+    panel = (AABB((2.0, -2.0, 0.0), (2.1, 2.0, 2.5)), Material("panel", 21.0))
+    spec = _manual_spec([(0.0, 4.0, 0.0), (1.0, 4.0, 0.0)], [panel])
+    f = Simulator(spec, SMALL, seed=1).frame(0)
+    assert np.all(np.isnan(f.box_xywh))
+    assert f.visible_px == 0 and f.alone_px > 200 and f.visible_fraction == 0.0
+
+
+def test_partial_occlusion_lowers_visible_fraction() -> None:
+    desk = (AABB((2.5, -1.0, 0.0), (2.6, 1.0, 0.9)), Material("desk", 21.0))
+    spec = _manual_spec([(0.0, 4.0, 0.0), (1.0, 4.0, 0.0)], [desk])
+    f = Simulator(spec, SMALL, seed=1).frame(0)
+    _check_box(f)
+    assert 0.3 < f.visible_fraction < 0.75  # legs and hips behind the desk
+    # target_xyz_cam: torso centre ~4 m ahead, camera 1 m up → slightly above the axis (y < 0).
+    x, y, z = f.target_xyz_cam
+    assert z == pytest.approx(4.0, abs=0.05) and abs(x) < 0.02 and -0.2 < y < 0.0
+
+
+@pytest.mark.parametrize("name", ["walk", "low_contrast", "heat_clutter"])
+def test_target_warmer_than_background_by_scenario_contrast(name: str) -> None:
+    spec = build_scenario(name, 11, 2.0)
+    sim = Simulator(spec, Rig(), seed=11)
+    checked = 0
+    for i in (0, 20, 40):
+        f = sim.frame(i)
+        if not np.all(np.isfinite(f.box_xywh)) or f.visible_px < 150:
+            continue
+        temp = tir_encoding().counts_to_c(f.tir)
+        vis = _target_mask(f.ids)
+        x, y, w, h = f.box_xywh.astype(int)
+        ring = np.zeros_like(vis)
+        ring[max(y - h // 2, 0) : y + h + h // 2, max(x - w, 0) : x + 2 * w] = True
+        bg = ring & (f.ids < PERSON_ID0)
+        contrast = float(np.median(temp[vis]) - np.median(temp[bg]))
+        lo, hi = spec.contrast_k
+        assert lo <= contrast <= hi, (name, i, contrast)
+        checked += 1
+    assert checked >= 1
+
+
+def test_sparse_depth_agrees_with_true_depth() -> None:
+    spec = build_scenario("walk", 2, 1.0)
+    f = Simulator(spec, Rig(), seed=2).frame(3)
+    m = f.depth_m > 0
+    err = np.abs(f.depth_m[m] - f.depth_true_m[m])
+    assert m.sum() > 2500
+    # Range noise σ = 1.5 cm; the rest are edge pixels the 10 cm parallax leaves.
+    assert float(np.median(err)) < 0.02
+    assert float(np.mean(err < 0.1)) > 0.95
+
+
+def test_lidar_points_carry_exact_rings_and_times() -> None:
+    spec = build_scenario("walk", 2, 1.0)
+    sim = Simulator(spec, SMALL, seed=2)
+    pts = sim.lidar_sector(0, 6)
+    t0 = sim.rig.lidar.t0_ns
+    dt = (pts["t_ns"] - t0) % 55_296
+    # Within a firing sequence the laser index is dt / 2.304 µs; its ring follows the table.
+    laser = dt // LASER_STEP_NS
+    from tirdtrack.sim.lidar import RING_OF_LASER
+
+    assert np.all(dt % LASER_STEP_NS == 0)
+    np.testing.assert_array_equal(np.asarray(RING_OF_LASER)[laser], pts["ring"])
+    el = np.rad2deg(
+        np.arctan2(
+            pts["z"] - sim.rig.lidar.ring_z_offsets_m()[pts["ring"]], np.hypot(pts["x"], pts["y"])
+        )
+    )
+    np.testing.assert_allclose(el, pts["ring"] * 2.0 - 15.0, atol=1e-3)
+
+
+def test_determinism_and_seed_dependence() -> None:
+    def run(seed: int):
+        return list(Simulator(build_scenario("crossing", 4, 0.5), SMALL, seed=seed).frames(3))
+
+    a, b, c = run(4), run(4), run(5)
+    for fa, fb in zip(a, b, strict=True):
+        np.testing.assert_array_equal(fa.tir, fb.tir)
+        np.testing.assert_array_equal(fa.depth_m, fb.depth_m)
+        np.testing.assert_array_equal(fa.box_xywh, fb.box_xywh)
+    assert not np.array_equal(a[1].tir, c[1].tir)
+
+
+def test_ego_motion_moves_the_camera() -> None:
+    spec = build_scenario("ego_motion", 3, 4.0)
+    assert not spec.robot.is_static
+    sim = Simulator(spec, SMALL, seed=3)
+    T0, T1 = sim.T_world_cam(0.0), sim.T_world_cam(3.0)
+    assert isinstance(T0, RigidTransform)
+    assert np.linalg.norm(T1.t - T0.t) > 0.3
+    f = sim.frame(75)
+    _check_box(f)
+    m = f.depth_m > 0
+    assert float(np.median(np.abs(f.depth_m[m] - f.depth_true_m[m]))) < 0.05
