@@ -26,6 +26,8 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("track", "tirdtrack.cli.track_cmd", "run a tracker over a dataset and write result files"),
     ("viz", "tirdtrack.cli.viz_cmd", "render a sequence with tracking results to mp4 or gif"),
     ("simulate", "tirdtrack.cli.simulate_cmd", "synthetic TIR + VLP-16 sequences with exact truth"),
+    ("convert", "tirdtrack.cli.convert_cmd", "robot log (bag / folder) + calibration → sequence"),
+    ("depth", "tirdtrack.cli.depth_cmd", "one point cloud + calibration → metric depth PNG"),
 )
 
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130

@@ -1,0 +1,100 @@
+"""``tirdtrack depth CLOUD --calib FILE -o OUT.png``: one point cloud → a metric depth PNG.
+
+CLOUD is a KITTI ``.bin``, a ``.pcd``, a ``.npy`` or a VLP-16 ``.pcap`` (its first sweep). The PNG
+is uint16 millimetres of camera-frame z, 0 = no return (the dataset's depth format).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_parser(
+    subparsers: argparse._SubParsersAction, name: str, help_text: str
+) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        name,
+        help=help_text,
+        description=(
+            "Project one point cloud into the calibrated camera (z-buffer, parallax filter) and "
+            "write a uint16 millimetre depth PNG; optionally complete it and write a colour "
+            "preview."
+        ),
+    )
+    p.add_argument("cloud", type=Path, help=".bin (KITTI), .pcd, .npy or .pcap (VLP-16)")
+    p.add_argument("--calib", type=Path, required=True, help="calibration YAML or KITTI calib.txt")
+    p.add_argument("-o", "--out", type=Path, required=True, help="depth PNG to write")
+    p.add_argument(
+        "--image-size",
+        type=int,
+        nargs=2,
+        metavar=("W", "H"),
+        help="image size, needed for a KITTI calib.txt",
+    )
+    p.add_argument("--complete", action="store_true", help="16-beam-aware depth completion")
+    p.add_argument("--preview", type=Path, metavar="OUT.png", help="colour preview (fixed scale)")
+    p.add_argument(
+        "--preview-range",
+        type=float,
+        nargs=2,
+        default=(0.0, 20.0),
+        metavar=("MIN_M", "MAX_M"),
+        help="metric range of the preview colormap (default 0 20)",
+    )
+    p.add_argument("--no-parallax-filter", action="store_true", help="keep occluded points")
+    p.add_argument("--min-range", type=float, default=0.9, help="LiDAR min range, m (default 0.9)")
+    p.add_argument("--max-range", type=float, default=65.0, help="LiDAR max range, m (<= 65)")
+    p.add_argument(
+        "--beam-spacing",
+        type=float,
+        default=2.0,
+        metavar="DEG",
+        help="LiDAR beam spacing for --complete (VLP-16: 2.0, Puck Hi-Res: 1.33)",
+    )
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from tirdtrack.convert.completion import beam_gap_px, complete_depth
+    from tirdtrack.convert.projection import points_to_depth
+    from tirdtrack.io.calibration import load_calibration
+    from tirdtrack.io.images import write_image
+    from tirdtrack.io.pointcloud import read_pointcloud
+
+    if args.max_range > 65.0:
+        raise ValueError(f"--max-range {args.max_range}: a uint16 mm PNG holds at most 65.535 m")
+    calib = load_calibration(args.calib, tuple(args.image_size) if args.image_size else None)
+    cloud = read_pointcloud(args.cloud)
+    depth = points_to_depth(
+        cloud.xyz,
+        calib.camera,
+        calib.T_cam_lidar,
+        min_range_m=args.min_range,
+        max_range_m=args.max_range,
+        parallax_filter=not args.no_parallax_filter,
+    )
+    n_valid = int(np.count_nonzero(depth))
+    if n_valid == 0:
+        raise ValueError(
+            f"{args.cloud}: none of its {len(cloud)} points falls into the "
+            f"{calib.camera.width}x{calib.camera.height} image of {args.calib}"
+        )
+    if args.complete:
+        depth = np.minimum(
+            complete_depth(depth, beam_gap=beam_gap_px(calib.camera, args.beam_spacing)),
+            np.float32(args.max_range),
+        )
+    write_image(args.out, np.rint(depth * 1000.0).astype(np.uint16))
+    if args.preview is not None:
+        from tirdtrack.io.preview import colorize_depth
+
+        write_image(args.preview, colorize_depth(depth, *args.preview_range))
+    fill = n_valid / depth.size
+    print(
+        f"wrote {args.out}: {len(cloud)} points, {n_valid} pixels with a return "
+        f"({100 * fill:.2f} % fill){', completed' if args.complete else ''}"
+    )
+    return 0
