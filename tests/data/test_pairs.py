@@ -59,7 +59,7 @@ def test_search_box_matches_rendered_target() -> None:
         item = ds[i]
         tir = item["search"]["tir"][0].numpy()
         x, y, w, h = item["search_box"].numpy() * 64
-        hot = tir > 0.6  # person ~32000 counts → ~0.68; background ≤ ~0.35
+        hot = tir > 0.32  # person 25000 counts → 0.4; background ≤ ~0.28
         ys, xs = np.nonzero(hot)
         if len(xs) == 0:
             continue

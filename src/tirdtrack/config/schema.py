@@ -126,6 +126,8 @@ class TrainConfig:
             ``min_lr_ratio``·lr at the last iteration.
         amp: ``"auto"`` = bf16 on a CUDA device that supports it, fp16 otherwise, off on CPU.
         checkpoint_every, val_every: in epochs; 0 disables (a final checkpoint is always written).
+        init_parts: what ``--init thermal:``/``stark:`` copies (``tirdtrack.models.transfer``
+            parts; the paper's transfer: backbones into every stream, transformer and heads).
     """
 
     stage: Literal["box", "score"] = "box"
@@ -153,6 +155,8 @@ class TrainConfig:
     val_samples: int = 500
     log_every: int = 20
     progress: bool = True
+    tensorboard: bool = True
+    init_parts: tuple[str, ...] = ("backbone", "proj", "transformer", "box_head", "score_head")
 
     def __post_init__(self) -> None:
         if self.epochs < 1 or self.samples_per_epoch < 1 or self.batch_size < 1:

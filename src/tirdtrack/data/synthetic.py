@@ -15,7 +15,9 @@ from tirdtrack.core.sequence import Sequence, SequenceMeta, TirEncoding
 __all__ = ["synthetic_dataset", "synthetic_sequence"]
 
 _BACKGROUND_COUNTS = 20000
-_PERSON_COUNTS = 32000
+_PERSON_COUNTS = 25000
+#: linear counts → °C of the synthetic sensor: 20000 → 20 °C, 25000 → 30 °C
+_GAIN_C, _OFFSET_C = 0.002, -20.0
 
 
 def _path(n: int, width: int, height: int, rng: np.random.Generator) -> np.ndarray:
@@ -83,7 +85,8 @@ def synthetic_sequence(
     absent: tuple[int, ...] = (),
     modalities: tuple[str, ...] = ("tir", "depth", "rgb"),
 ) -> Sequence:
-    """One in-memory sequence: TIR uint16 raw counts, depth float32 metres (0 = no return), RGB.
+    """One in-memory sequence: TIR uint16 raw counts (with a counts → °C calibration: background
+    ~20 °C, person ~30 °C), depth float32 metres (0 = no return, every 4th row), RGB.
 
     Args:
         absent: frame indices where the target is out of view (``nan`` ground truth).
@@ -102,7 +105,7 @@ def synthetic_sequence(
         n_frames=n_frames,
         width=width,
         height=height,
-        tir=TirEncoding(bit_depth=16, kind="raw"),
+        tir=TirEncoding(16, "raw", counts_to_c_gain=_GAIN_C, counts_to_c_offset=_OFFSET_C),
     )
     return Sequence(meta, gt, {m: loaders[m] for m in modalities}, path=f"<synthetic {name}>")
 

@@ -1,0 +1,20 @@
+# Shared training settings of the CPU "fast" family (MobileNetV3-small streams, 64/160 crops),
+# sized for the 2-hour, 2-core CPU budget of issue 6 (throughput: docs/training.md). Stage files
+# combine this with a model from configs/models/ and state only what differs.
+data:
+  train: [{path: cache/sim/train, sim_suite: train}]
+  val: [{path: cache/sim/val, sim_suite: val}]
+  max_gap: 100
+  num_workers: 1
+train:
+  epochs: 30
+  samples_per_epoch: 2048
+  batch_size: 16
+  lr: 4.0e-4
+  weight_decay: 1.0e-4
+  warmup_epochs: 2
+  min_lr_ratio: 0.01
+  checkpoint_every: 5
+  keep_last: 2
+  val_every: 5
+  val_samples: 512

@@ -1,0 +1,4 @@
+# Phase 1 on RGB: the single-stream RGB source model for the RGB-transfer ablation and the RGB-D
+# baseline in the fast family (no official STARK weights fit a MobileNetV3 trunk).
+_base_: [stark_t_fast.yaml, ../models/rgb_fast.yaml]
+name: rgb_fast

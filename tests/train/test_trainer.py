@@ -1,0 +1,129 @@
+"""Trainer: a one-iteration smoke run of every stage config, run directories, exact resume."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+
+from tirdtrack.config import load_config
+from tirdtrack.models.checkpoint import read_checkpoint
+from tirdtrack.train import latest_checkpoint, make_run_dir, parse_init, train
+
+CONFIGS = Path(__file__).resolve().parents[2] / "configs" / "train"
+STAGES = sorted(p.name for p in CONFIGS.glob("*.yaml") if not p.name.startswith("base_"))
+
+
+def test_every_stage_config_is_listed() -> None:
+    for name in (
+        "stark_t_fast",
+        "tird_fast",
+        "tird_fast_score",
+        "stark_d_fast",
+        "rgbd_fast",
+        "tird_rgb_transfer_fast",
+        "stark_t_r50",
+        "tird_r50",
+        "tird_r50_score",
+        "stark_d_r50",
+        "rgbd_r50",
+        "tird_rgb_transfer_r50",
+    ):
+        assert f"{name}.yaml" in STAGES
+
+
+@pytest.mark.parametrize("name", STAGES)
+def test_one_iteration_smoke(name: str, tmp_path: Path, tiny, sim_generator) -> None:  # type: ignore[no-untyped-def]
+    cfg = load_config(CONFIGS / name, list(tiny))
+    res = train(cfg, out=tmp_path / "runs", base_dir=tmp_path, sim_generator=sim_generator)
+    assert res.epochs_done == 1 and res.final_checkpoint is not None
+    assert (tmp_path / "cache" / "sim" / "train" / "list.txt").is_file()  # cache was generated
+    row = res.history[-1]
+    key = "train/score" if cfg.train.stage == "score" else "train/giou"
+    assert torch.isfinite(torch.tensor(row[key]))
+    assert "val/iou" in row and 0.0 <= row["val/iou"] <= 1.0
+    assert load_config(res.run_dir / "config.yaml") == cfg
+    ckpt = read_checkpoint(res.final_checkpoint)
+    assert ckpt["config"]["name"] == cfg.name
+    lines = (res.run_dir / "metrics.jsonl").read_text().splitlines()
+    assert json.loads(lines[-1])["epoch"] == 1.0
+
+
+def test_run_dirs_are_numbered(tmp_path: Path) -> None:
+    assert make_run_dir(tmp_path, "x").name == "x-001"
+    assert make_run_dir(tmp_path, "x").name == "x-002"
+    (tmp_path / "x-010").mkdir()
+    assert make_run_dir(tmp_path, "x").name == "x-011"
+
+
+def _params(path: Path) -> dict[str, torch.Tensor]:
+    return read_checkpoint(path)["model_state"]
+
+
+def test_resume_equals_uninterrupted(tmp_path: Path, tiny, sim_generator) -> None:  # type: ignore[no-untyped-def]
+    # 2 epochs x 2 iterations; run A straight through, run B stopped after epoch 1 and resumed
+    over = [
+        *tiny,
+        "train.epochs=2",
+        "train.samples_per_epoch=4",
+        "train.warmup_epochs=1",
+        "train.checkpoint_every=1",
+        "data.val=[]",
+        "model.transformer.dropout=0.1",
+    ]
+    cfg = load_config(CONFIGS / "tird_fast.yaml", over)
+    a = train(cfg, out=tmp_path / "a", base_dir=tmp_path, sim_generator=sim_generator)
+    b = train(
+        cfg, out=tmp_path / "b", base_dir=tmp_path, sim_generator=sim_generator, until_epoch=1
+    )
+    assert b.epochs_done == 1 and b.final_checkpoint is None
+    assert latest_checkpoint(b.run_dir).name == "epoch_0001.pt"  # type: ignore[union-attr]
+    c = train(None, resume=b.run_dir, base_dir=tmp_path, sim_generator=sim_generator)
+    assert c.run_dir == b.run_dir and c.epochs_done == 2
+    pa, pc = _params(a.final_checkpoint), _params(c.final_checkpoint)  # type: ignore[arg-type]
+    assert pa.keys() == pc.keys()
+    for k in pa:
+        torch.testing.assert_close(pc[k], pa[k], rtol=0, atol=1e-6, msg=k)
+    # the uninterrupted run really moved the weights, so equality is not trivial
+    p1 = _params(b.run_dir / "checkpoints" / "epoch_0001.pt")
+    assert any(not torch.equal(p1[k], pa[k]) for k in pa if pa[k].is_floating_point())
+    assert [r["train/total"] for r in c.history] == pytest.approx(
+        [r["train/total"] for r in a.history], abs=1e-6
+    )
+
+
+def test_init_from_checkpoint_and_kind_check(tmp_path: Path, tiny, sim_generator) -> None:  # type: ignore[no-untyped-def]
+    phase1 = train(
+        load_config(CONFIGS / "stark_t_fast.yaml", list(tiny)),
+        out=tmp_path / "r",
+        base_dir=tmp_path,
+        sim_generator=sim_generator,
+    )
+    src = _params(phase1.final_checkpoint)  # type: ignore[arg-type]
+    cfg2 = load_config(CONFIGS / "tird_fast.yaml", [*tiny, "train.lr=0", "data.val=[]"])
+    phase2 = train(
+        cfg2,
+        out=tmp_path / "r",
+        init=f"thermal:{phase1.final_checkpoint}",
+        base_dir=tmp_path,
+        sim_generator=sim_generator,
+    )
+    dst = _params(phase2.final_checkpoint)  # type: ignore[arg-type]
+    # lr 0: the thermal trunk sits unchanged in both streams (cross-modal initialisation)
+    key = "streams.tir.backbone.body.0.0.weight"
+    if key not in src:
+        key = next(k for k in src if k.startswith("streams.tir.backbone.") and "weight" in k)
+    torch.testing.assert_close(dst[key], src[key])
+    torch.testing.assert_close(dst[key.replace(".tir.", ".depth.")], src[key])
+    with pytest.raises(ValueError, match="expected KIND:PATH"):
+        parse_init("weights.pt")
+    with pytest.raises(ValueError, match="not the same architecture"):
+        train(
+            cfg2,
+            out=tmp_path / "r",
+            init=f"ckpt:{phase1.final_checkpoint}",
+            base_dir=tmp_path,
+            sim_generator=sim_generator,
+        )
