@@ -240,8 +240,15 @@ def test_writer_refuses_what_it_cannot_store(tmp_path: Path) -> None:
     bad[1] = [3, 4, -1, 5]
     with pytest.raises(ValueError, match=r"line 2 \(frame 1\): box 3,4,-1,5"):
         write_sequence(tmp_path / "f", meta, bad, d["tir"])
+    with pytest.raises(ValueError, match=r"per-frame name 'file' must be an identifier"):
+        write_sequence(tmp_path / "h", meta, gt, d["tir"], per_frame={"file": np.zeros(N)})
+    with pytest.raises(ValueError, match=r"per-frame name 'a b' must be an identifier"):
+        write_sequence(tmp_path / "h", meta, gt, d["tir"], per_frame={"a b": np.zeros(N)})
     write_sequence(tmp_path / "g", meta, gt, d["tir"])
     with pytest.raises(ValueError, match="already holds a sequence"):
+        write_sequence(tmp_path / "g", meta, gt, d["tir"])
+    (tmp_path / "g" / "meta.json").unlink()
+    with pytest.raises(ValueError, match=r"g/tir: already holds frame files"):
         write_sequence(tmp_path / "g", meta, gt, d["tir"])
 
 

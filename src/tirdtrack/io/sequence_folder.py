@@ -50,6 +50,9 @@ GROUNDTRUTH_FILE = "groundtruth.txt"
 _FRAME_DIGITS = 6
 _FRAME_RE = re.compile(r"^(\d+)\.png$")
 _SPLIT_RE = re.compile(r"[,\s]+")
+_NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+#: names ``numpy.savez`` takes as its own keyword arguments.
+_NPZ_RESERVED = ("file", "args", "allow_pickle")
 #: the largest value a uint16 depth PNG holds; 0 is reserved for "no return".
 _DEPTH_MAX_RAW = 65535
 
@@ -218,7 +221,7 @@ def write_sequence(
         rgb: ``N`` arrays ``(H, W, 3)`` uint8, RGB order, co-registered to the thermal image.
         per_frame: named arrays with first axis ``N`` (stored in ``per_frame.npz``, dtype kept).
         png_compression: zlib level 0–9 of the PNGs. Noisy raw thermal barely compresses: level 0
-            makes files ~1.5× larger but decodes ~4× faster (``docs/dataset-format.md``).
+            makes files ~1.5× larger but decodes ~5× faster (``docs/dataset-format.md``).
 
     Returns:
         ``out_dir`` as a ``Path``.
@@ -247,10 +250,22 @@ def write_sequence(
         )
     arrays = {k: np.asarray(v) for k, v in (per_frame or {}).items()}
     for k, v in arrays.items():
+        if not _NAME_RE.match(k) or k in _NPZ_RESERVED:
+            raise ValueError(
+                f"write_sequence {meta.name}: per-frame name {k!r} must be an identifier "
+                f"(letters, digits, _) other than {', '.join(_NPZ_RESERVED)}"
+            )
         if v.ndim == 0 or v.shape[0] != n or v.dtype == object:
             raise ValueError(
                 f"write_sequence {meta.name}: per-frame '{k}' must be a numeric array with first "
                 f"axis {n}, got shape {v.shape} dtype {v.dtype}"
+            )
+    for m in modalities:
+        # Frames left by an earlier, aborted write would be mixed into this one: refuse.
+        if (out / m).is_dir() and any(_FRAME_RE.match(e.name) for e in os.scandir(out / m)):
+            raise ValueError(
+                f"{out / m}: already holds frame files (an unfinished earlier write?); "
+                "remove the folder first"
             )
     out.mkdir(parents=True, exist_ok=True)
     write_groundtruth(out / GROUNDTRUTH_FILE, gt)
