@@ -129,3 +129,18 @@ def test_summary_values_are_hand_checkable(tmp_path: Path) -> None:
     text = format_summary(s)
     assert "frames      5" in text and "16x12" in text and "25.0 % of pixels" in text
     assert "1 frames (20.0 %)" in text and "indoor, dark" in text
+
+
+def test_a_list_may_name_foreign_sequences(tmp_path: Path) -> None:
+    # GOT-10k splits ship list.txt; their sequence folders open through layout detection.
+    from tirdtrack.io.images import write_image
+
+    for name in ("GOT-10k_Val_000001", "GOT-10k_Val_000002"):
+        (tmp_path / name).mkdir()
+        for i in range(3):
+            write_image(tmp_path / name / f"{i + 1:08d}.jpg", np.zeros((8, 10, 3), np.uint8))
+        (tmp_path / name / "groundtruth.txt").write_text("1,1,2,2\n1,1,2,2\n1,1,2,2\n")
+    (tmp_path / "list.txt").write_text("GOT-10k_Val_000001\nGOT-10k_Val_000002\n")
+    seqs = open_path(tmp_path)
+    assert [s.meta.provenance["layout"] for s in seqs] == ["got10k", "got10k"]
+    assert seqs[1].load("rgb", 2).shape == (8, 10, 3)

@@ -122,6 +122,18 @@ def test_rgbt234_fake_folder(tmp_path: Path) -> None:
     np.testing.assert_array_equal(seq.gt_xywh[0], [1, 2, 5, 6])
 
 
+def test_rgbt234_sizes_must_agree_unless_rgb_is_skipped(tmp_path: Path) -> None:
+    root = tmp_path / "walking"
+    _write_frames(root / "infrared", "{:05d}i.jpg", 3)
+    (root / "visible").mkdir()
+    for i in range(N):
+        write_image(root / "visible" / f"{i + 1:05d}v.jpg", np.zeros((H * 2, W * 2, 3), np.uint8))
+    (root / "infrared.txt").write_text(BOXES)
+    with pytest.raises(DatasetError, match=r"tir 24x16, rgb 48x32\); modalities must be co-reg"):
+        read_rgbt234(root)
+    assert read_rgbt234(root, with_rgb=False).modalities == ("tir",)
+
+
 def test_rgbt234_counts_must_agree(tmp_path: Path) -> None:
     root = tmp_path / "walking"
     _write_frames(root / "infrared", "{:05d}i.jpg", 3)

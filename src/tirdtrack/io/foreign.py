@@ -274,16 +274,18 @@ def read_lsotb(path: str | Path, one_based: bool = False) -> Sequence:
     return Sequence(meta, gt, loaders, path=str(root))
 
 
-def read_rgbt234(path: str | Path, one_based: bool = False) -> Sequence:
+def read_rgbt234(path: str | Path, one_based: bool = False, with_rgb: bool = True) -> Sequence:
     """An RGBT234 (or GTOT-style) sequence: ``infrared/`` + ``visible/`` and their box files.
 
     The thermal image is the reference: ``gt_xywh`` comes from ``infrared.txt``; ``visible.txt``
     (when present) becomes the per-frame array ``visible_xywh`` ``(N, 4)``. The benchmark's
     infrared JPEGs are 8-bit AGC grey stored as 3 equal channels and load as ``(H, W)`` uint8.
+    ``with_rgb=False`` ignores ``visible/`` (e.g. when its frames are not the thermal size, which
+    is refused: modalities of a ``Sequence`` share one pixel grid).
     """
     root = Path(path)
     files = {"tir": numbered_images(root / "infrared")}
-    if (root / "visible").is_dir():
+    if with_rgb and (root / "visible").is_dir():
         files["rgb"] = numbered_images(root / "visible")
     loaders, n, w, h, tir_dtype = _make_loaders(files, root)
     gt = _shift(read_groundtruth(root / "infrared.txt", n_frames=n, strict=False), one_based)
