@@ -175,7 +175,9 @@ def write_dataset_list(root: str | Path, names: Iterable[str]) -> Path:
 def read_dataset(root: str | Path, check_all_frames: bool = False) -> list[Sequence]:
     """Every sequence named in ``root/list.txt``, in order, each opened by :func:`open_sequence`."""
     root = Path(root)
-    return [open_sequence(root / n, check_all_frames) for n in read_dataset_list(root)]
+    names = read_dataset_list(root)
+    log.info("%s: dataset of %d sequences", root, len(names))
+    return [open_sequence(root / n, check_all_frames) for n in names]
 
 
 def open_path(path: str | Path, check_all_frames: bool = False) -> list[Sequence]:

@@ -32,7 +32,7 @@ from . import DatasetError
 from .images import IMAGE_SUFFIXES, read_image
 from .sequence_folder import depth_to_metres, read_groundtruth
 
-__all__ = ["read_depthtrack", "read_got10k", "read_lsotb", "read_rgbt234"]
+__all__ = ["numbered_images", "read_depthtrack", "read_got10k", "read_lsotb", "read_rgbt234"]
 
 log = logging.getLogger(__name__)
 
@@ -160,6 +160,20 @@ def _make_loaders(
     return loaders, next(iter(counts.values())), w, h, tir_dtype
 
 
+def _opened(seq: Sequence) -> Sequence:
+    log.info(
+        "%s: %s layout, %d frames, %dx%d, %s, target absent in %d",
+        seq.path,
+        seq.meta.provenance.get("layout"),
+        len(seq),
+        seq.meta.width,
+        seq.meta.height,
+        "+".join(seq.modalities),
+        int(seq.absent.sum()),
+    )
+    return seq
+
+
 def _tir_encoding(dtype: np.dtype) -> TirEncoding:
     if dtype == np.uint16:
         return TirEncoding(bit_depth=16, kind="raw")
@@ -192,7 +206,7 @@ def _read_label(path: Path, n: int) -> np.ndarray | None:
 
 
 def _parse_fps(text: str) -> float | None:
-    match = re.match(r"^\s*([0-9.]+)\s*(hz|fps)?\s*$", text, re.IGNORECASE)
+    match = re.match(r"^\s*(\d+(?:\.\d*)?)\s*(hz|fps)?\s*$", text, re.IGNORECASE)
     return float(match.group(1)) if match else None
 
 
@@ -249,7 +263,7 @@ def read_got10k(path: str | Path, one_based: bool = False) -> Sequence:
         provenance={"layout": "got10k", "source": str(root)},
         extra=extra,
     )
-    return Sequence(meta, gt, loaders, per_frame=per_frame, path=str(root))
+    return _opened(Sequence(meta, gt, loaders, per_frame=per_frame, path=str(root)))
 
 
 def read_lsotb(path: str | Path, one_based: bool = False) -> Sequence:
@@ -271,7 +285,7 @@ def read_lsotb(path: str | Path, one_based: bool = False) -> Sequence:
         tir=_tir_encoding(tir_dtype),
         provenance={"layout": "lsotb", "source": str(root)},
     )
-    return Sequence(meta, gt, loaders, path=str(root))
+    return _opened(Sequence(meta, gt, loaders, path=str(root)))
 
 
 def read_rgbt234(path: str | Path, one_based: bool = False, with_rgb: bool = True) -> Sequence:
@@ -302,7 +316,7 @@ def read_rgbt234(path: str | Path, one_based: bool = False, with_rgb: bool = Tru
         tir=_tir_encoding(tir_dtype),
         provenance={"layout": "rgbt234", "source": str(root)},
     )
-    return Sequence(meta, gt, loaders, per_frame=per_frame, path=str(root))
+    return _opened(Sequence(meta, gt, loaders, per_frame=per_frame, path=str(root)))
 
 
 def read_depthtrack(path: str | Path, one_based: bool = False) -> Sequence:
@@ -324,4 +338,4 @@ def read_depthtrack(path: str | Path, one_based: bool = False) -> Sequence:
         depth_kind="dense",
         provenance={"layout": "depthtrack", "source": str(root)},
     )
-    return Sequence(meta, gt, loaders, path=str(root))
+    return _opened(Sequence(meta, gt, loaders, path=str(root)))
