@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -39,7 +41,7 @@ def test_firing_times_and_azimuth_step() -> None:
     # 10 Hz: 1808.45 sequences per sweep; the sectors tile it without gaps or overlaps.
     assert L.firings_per_sweep == pytest.approx(1e8 / 55_296)
     edges = [L.sector_firings(3, j) for j in range(N_SECTORS)]
-    assert all(a[1] == b[0] for a, b in zip(edges[:-1], edges[1:], strict=True))
+    assert all(a[1] == b[0] for a, b in itertools.pairwise(edges))
     assert edges[-1][1] - edges[0][0] in (1808, 1809)
     assert edges[-1][1] == L.sector_firings(4, 0)[0]
 
@@ -58,7 +60,7 @@ def test_measure_noise_blind_zone_and_lsb() -> None:
     true = np.full((16, 2000), 5.0)
     true[:, :10] = 0.5  # inside the blind zone
     true[:, 10:20] = np.inf  # nothing hit
-    r, inten, keep = L.measure(true, np.full(true.shape, 0.5), np.zeros(true.shape), rng)
+    r, _, keep = L.measure(true, np.full(true.shape, 0.5), np.zeros(true.shape), rng)
     assert not keep[:, :20].any() and keep[:, 20:].all()
     err = r[:, 20:] - 5.0
     assert abs(err.mean()) < 0.002 and err.std() == pytest.approx(0.015, rel=0.1)

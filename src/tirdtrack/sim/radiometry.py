@@ -57,10 +57,24 @@ def band_radiance(temp_c: np.ndarray | float) -> np.ndarray:
     return np.interp(np.asarray(temp_c, dtype=np.float64), temps, rad).astype(np.float32)
 
 
-def radiance_to_temp_c(radiance: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`band_radiance`: the brightness temperature (°C) of a band radiance."""
+@lru_cache(maxsize=4)
+def _inverse_lut(n: int = 1 << 16) -> tuple[float, float, np.ndarray]:
     temps, rad = _lut()
-    return np.interp(radiance, rad, temps).astype(np.float32)
+    grid = np.linspace(rad[0], rad[-1], n)
+    return float(rad[0]), float((n - 1) / (rad[-1] - rad[0])), np.interp(grid, rad, temps)
+
+
+def radiance_to_temp_c(radiance: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`band_radiance`: the brightness temperature (°C) of a band radiance.
+
+    A table uniform in radiance is indexed directly (no search): per pixel this is a handful of
+    operations, and with 65,536 entries the interpolation error stays below 0.1 mK.
+    """
+    L0, inv_step, table = _inverse_lut()
+    x = np.clip((np.asarray(radiance, dtype=np.float64) - L0) * inv_step, 0, len(table) - 1.001)
+    i = x.astype(np.int64)
+    f = x - i
+    return (table[i] * (1 - f) + table[i + 1] * f).astype(np.float32)
 
 
 def scene_radiance(

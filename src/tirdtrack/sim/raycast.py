@@ -82,37 +82,44 @@ class RayGrid:
     def shape(self) -> tuple[int, int]:
         return self.dx.shape
 
-    def rect(self, lo: np.ndarray, hi: np.ndarray) -> tuple[int, int, int, int] | None:
-        """Rows ``[r0, r1)`` and columns ``[c0, c1)`` whose rays may hit the box ``[lo, hi]``.
+    def rects(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Culling rectangles of ``P`` boxes ``[lo, hi]`` (each ``(P, 3)``) at once.
 
-        ``None`` when no ray can; the whole grid when a corner lies behind the panel plane.
+        Returns ``(P, 4)`` int64 ``r0, r1, c0, c1`` (rows ``[r0, r1)``, columns ``[c0, c1)``);
+        empty (``r0 == r1``) when no ray can hit, the whole grid when a corner lies behind the
+        panel plane.
         """
         R, C = self.shape
         m = self.margin_m
-        corners = np.array(
-            [
-                [x, y, z]
-                for x in (lo[0] - m, hi[0] + m)
-                for y in (lo[1] - m, hi[1] + m)
-                for z in (lo[2] - m, hi[2] + m)
-            ]
-        )
+        lo = np.asarray(lo, dtype=np.float64).reshape(-1, 3) - m
+        hi = np.asarray(hi, dtype=np.float64).reshape(-1, 3) + m
+        sel = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+        both = np.stack([lo, hi], axis=1)  # (P, 2, 3)
+        corners = np.stack([both[:, sel[:, a], a] for a in range(3)], axis=-1)  # (P, 8, 3)
         p = (corners - self.c_panel) @ self.R_panel_world.T
-        if np.any(p[:, 2] <= 1e-3):
-            return 0, R, 0, C
-        xn = p[:, 0] / p[:, 2]
-        yn = p[:, 1] / p[:, 2]
-        cols = np.flatnonzero((self.col_hi >= xn.min()) & (self.col_lo <= xn.max()))
-        rows = np.flatnonzero((self.row_hi >= yn.min()) & (self.row_lo <= yn.max()))
-        if cols.size == 0 or rows.size == 0:
-            return None
-        k = self.pad
-        return (
-            max(rows[0] - k, 0),
-            min(rows[-1] + 1 + k, R),
-            max(cols[0] - k, 0),
-            min(cols[-1] + 1 + k, C),
-        )
+        behind = np.any(p[..., 2] <= 1e-3, axis=1)
+        z = np.where(p[..., 2] > 1e-3, p[..., 2], 1.0)
+        xn, yn = p[..., 0] / z, p[..., 1] / z
+        out = np.zeros((len(lo), 4), dtype=np.int64)
+        for (first, last), lo_b, hi_b, vals, n in (
+            ((0, 1), self.row_lo, self.row_hi, yn, R),
+            ((2, 3), self.col_lo, self.col_hi, xn, C),
+        ):
+            ok = (hi_b[None] >= vals.min(1)[:, None]) & (lo_b[None] <= vals.max(1)[:, None])
+            any_ok = ok.any(1)
+            i0 = np.argmax(ok, axis=1)
+            i1 = n - np.argmax(ok[:, ::-1], axis=1)
+            out[:, first] = np.where(any_ok, np.maximum(i0 - self.pad, 0), 0)
+            out[:, last] = np.where(any_ok, np.minimum(i1 + self.pad, n), 0)
+        empty = (out[:, 0] >= out[:, 1]) | (out[:, 2] >= out[:, 3])
+        out[empty] = 0
+        out[behind] = (0, R, 0, C)
+        return out
+
+    def rect(self, lo: np.ndarray, hi: np.ndarray) -> tuple[int, int, int, int] | None:
+        """The culling rectangle of one box (:meth:`rects`), ``None`` when it is empty."""
+        r0, r1, c0, c1 = (int(v) for v in self.rects(lo, hi)[0])
+        return None if r0 >= r1 or c0 >= c1 else (r0, r1, c0, c1)
 
     def view(self, r: tuple[int, int, int, int]) -> tuple:
         """Origins and directions of the rays in rectangle ``r`` (views, no copies)."""
@@ -231,12 +238,23 @@ class Capsule:
         # |w⊥ + t d⊥|² = r² with w⊥·d⊥ = wd − wu·du etc.
         qa = dd - du * du
         qb = wd - wu * du
-        qc = ww - wu * wu - r2
+        disc = qb * qb - qa * (ww - wu * wu - r2)
+        out = np.full(np.shape(disc), np.inf, dtype=np.float32)
+        # Only rays that meet the infinite cylinder can meet the capsule inside it: finish the
+        # test on those few (a limb covers a small part of its own bounding rectangle).
+        idx = np.flatnonzero(disc >= 0)
+        if idx.size == 0:
+            return out
+
+        def take(v):
+            return np.ravel(v)[idx] if np.ndim(v) else v
+
+        disc, qa, qb, wu, du, dd = (take(v) for v in (disc, qa, qb, wu, du, dd))
+        wx, wy, wz, dx, dy, dz = (take(v) for v in (wx, wy, wz, dx, dy, dz))
         with np.errstate(divide="ignore", invalid="ignore"):
-            disc = qb * qb - qa * qc
             t_cyl = (-qb - np.sqrt(disc)) / qa
             y = wu + t_cyl * du
-            body = (disc >= 0) & (y >= 0) & (y <= _F32(length)) & (t_cyl > _EPS)
+            body = (y >= 0) & (y <= _F32(length)) & (t_cyl > _EPS)
             # Outside the segment the hit, if any, is on the end sphere of that side.
             # A ray parallel to the axis has no cylinder solution: it meets the end it runs to.
             cap_far = np.where(np.isfinite(y), y > _F32(length), du < 0)
@@ -248,8 +266,8 @@ class Capsule:
             sdisc = sb * sb - dd * sc
             t_cap = (-sb - np.sqrt(sdisc)) / dd
             cap = (sdisc >= 0) & (t_cap > _EPS)
-        t = np.where(body, t_cyl, np.where(cap, t_cap, np.inf))
-        return t.astype(np.float32, copy=False)
+        out.reshape(-1)[idx] = np.where(body, t_cyl, np.where(cap, t_cap, np.inf))
+        return out
 
 
 @dataclass(frozen=True)
@@ -275,11 +293,14 @@ class Ellipsoid:
         qa = ld[0] * ld[0] + ld[1] * ld[1] + ld[2] * ld[2]
         qb = lo[0] * ld[0] + lo[1] * ld[1] + lo[2] * ld[2]
         qc = lo[0] * lo[0] + lo[1] * lo[1] + lo[2] * lo[2] - _F32(1.0)
-        with np.errstate(invalid="ignore"):
-            disc = qb * qb - qa * qc
-            t = (-qb - np.sqrt(disc)) / qa
-        t = np.where((disc >= 0) & (t > _EPS), t, np.inf)
-        return t.astype(np.float32, copy=False)
+        disc = qb * qb - qa * qc
+        out = np.full(np.shape(disc), np.inf, dtype=np.float32)
+        idx = np.flatnonzero(disc >= 0)
+        if idx.size:
+            qa_, qb_ = np.ravel(qa)[idx], np.ravel(qb)[idx]
+            t = (-qb_ - np.sqrt(np.ravel(disc)[idx])) / qa_
+            out.reshape(-1)[idx] = np.where(t > _EPS, t, np.inf)
+        return out
 
 
 @dataclass
@@ -298,25 +319,32 @@ class HitBuffer:
 
 
 def cast_into(
-    buf: HitBuffer, grid: RayGrid, prims: list[Primitive], ids: list[int] | np.ndarray
+    buf: HitBuffer,
+    grid: RayGrid,
+    prims: list[Primitive],
+    ids: list[int] | np.ndarray,
+    bounds: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> HitBuffer:
     """Z-buffer ``prims`` into ``buf`` in place (nearest wins) and return it.
 
     A :class:`RoomShell` fills its face ids as ``ids[k] + face`` (six consecutive ids).
+    ``bounds``: the primitives' world AABBs ``(lo, hi)``, each ``(P, 3)``, if already known
+    (static scenes compute them once).
     """
-    for prim, pid in zip(prims, ids, strict=True):
+    if bounds is None:
+        bb = [p.bounds() for p in prims]
+        bounds = (np.array([b[0] for b in bb]), np.array([b[1] for b in bb]))
+    rects = grid.rects(*bounds) if prims else np.zeros((0, 4), np.int64)
+    for prim, pid, (r0, r1, c0, c1) in zip(prims, ids, rects.tolist(), strict=True):
         if isinstance(prim, RoomShell):
             t, face = prim.intersect_faces(grid.ox, grid.oy, grid.oz, grid.dx, grid.dy, grid.dz)
             m = t < buf.t
             buf.t[m] = t[m]
             buf.ids[m] = pid + face[m]
             continue
-        lo, hi = prim.bounds()
-        r = grid.rect(lo, hi)
-        if r is None:
+        if r0 >= r1:
             continue
-        t = prim.intersect(*grid.view(r))
-        r0, r1, c0, c1 = r
+        t = prim.intersect(*grid.view((r0, r1, c0, c1)))
         sub_t = buf.t[r0:r1, c0:c1]
         m = t < sub_t
         if m.any():

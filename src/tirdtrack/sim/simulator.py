@@ -201,12 +201,15 @@ class Simulator:
         self._cam_bounds = (xn.min(0), xn.max(0), yn.min(1), yn.max(1))
         self._static_prims, self._static_ids = spec.scene.static_primitives()
         self._tables = spec.scene.tables()
+        bb = [p.bounds() for p in self._static_prims]
+        self._static_bounds = (np.array([b[0] for b in bb]), np.array([b[1] for b in bb]))
         self._fpn = self.rig.thermal.fixed_pattern(
             H, W, np.random.default_rng([self.seed, _STREAM_FPN])
         )
         self._vig = self.rig.thermal.vignetting_gain(H, W)
         self._agc = AgcState()
         self._static_cache: tuple | None = None
+        self._grid_cache: RayGrid | None = None
         self._sector_cache: dict[tuple[int, int], np.ndarray] = {}
         self._people_L = self._people_radiance()
         self._fov_sectors = self._camera_sectors()
@@ -234,7 +237,13 @@ class Simulator:
 
     def _static_render(self, grid: RayGrid) -> tuple[HitBuffer, np.ndarray, np.ndarray]:
         """Static hits, their apparent-temperature field and radiance (the scene without people)."""
-        buf = cast_into(HitBuffer.empty(grid.shape), grid, self._static_prims, self._static_ids)
+        buf = cast_into(
+            HitBuffer.empty(grid.shape),
+            grid,
+            self._static_prims,
+            self._static_ids,
+            self._static_bounds,
+        )
         ids = np.maximum(buf.ids, 0)
         t = np.where(np.isfinite(buf.t), buf.t, 0).astype(np.float32)
         temp = self.spec.scene.surface_temp_c(
@@ -260,7 +269,12 @@ class Simulator:
     def render_camera(self, t_s: float) -> dict[str, np.ndarray | float]:
         """Ids, true depth, radiance, temperature and target masks at time ``t_s``."""
         T_wc = self.T_world_cam(t_s)
-        grid = self._camera_grid(T_wc)
+        if self._grid_cache is not None:
+            grid = self._grid_cache
+        else:
+            grid = self._camera_grid(T_wc)
+            if self.spec.robot.is_static:
+                self._grid_cache = grid
         if self._static_cache is not None:
             static, static_temp, static_L = self._static_cache
         else:
@@ -397,7 +411,9 @@ class Simulator:
             pad=1 if static else 3,
             margin_m=0.03 if static else 0.15,
         )
-        buf = cast_into(HitBuffer.empty(shape), grid, self._static_prims, self._static_ids)
+        buf = cast_into(
+            HitBuffer.empty(shape), grid, self._static_prims, self._static_ids, self._static_bounds
+        )
         people = self.spec.scene.people
         for k, p in enumerate(people):
             prims, _ = p.primitives(t_mid)

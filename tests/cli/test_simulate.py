@@ -1,0 +1,98 @@
+"""``tirdtrack simulate``: list, one sequence, a suite, raw streams, determinism, bad input."""
+
+from __future__ import annotations
+
+import filecmp
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tirdtrack.cli.main import EXIT_BAD_INPUT, main
+from tirdtrack.io.calibration import load_calibration
+from tirdtrack.io.dataset import read_dataset_list
+from tirdtrack.io.pointcloud import read_npy
+from tirdtrack.io.sequence_folder import read_sequence
+from tirdtrack.sim.scenarios import SCENARIOS
+
+
+def test_list_prints_one_line_per_scenario(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["simulate", "--list"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert [ln.split()[0] for ln in lines] == list(SCENARIOS)
+
+
+def _all_files(root: Path) -> list[str]:
+    return sorted(str(p.relative_to(root)) for p in root.rglob("*") if p.is_file())
+
+
+def test_sequence_with_raw_streams_is_byte_identical_twice(tmp_path: Path) -> None:
+    outs = [tmp_path / run / "seq" for run in ("a", "b")]
+    for out in outs:
+        args = [
+            "simulate",
+            "--scenario",
+            "occlusion",
+            "--seed",
+            "7",
+            "--frames",
+            "4",
+            "--out",
+            str(out),
+            "--raw",
+        ]
+        assert main(args) == 0
+    files = _all_files(outs[0])
+    assert files == _all_files(outs[1])
+    _, mismatch, errors = filecmp.cmpfiles(outs[0], outs[1], files, shallow=False)
+    assert not mismatch and not errors
+
+    seq = read_sequence(outs[0])
+    assert len(seq) == 4 and seq.modalities == ("tir", "depth")
+    assert seq.load("tir", 0).dtype == np.uint16
+    assert "occlusion" in seq.meta.tags and seq.meta.provenance["seed"] == 7
+    assert seq.meta.tir.counts_to_c_gain == 0.01
+    assert set(seq.per_frame) == {"visible_fraction", "visible_px", "target_xyz_cam"}
+    assert (outs[0] / "depth_true" / "000003.png").is_file()
+    cloud = read_npy(outs[0] / "raw" / "lidar" / "000000.npy")
+    # A full 360° sweep indoors: nearly every one of 16 × ~1808 firings returns.
+    assert 25_000 < len(cloud) < 29_000 and cloud.ring is not None
+    calib = load_calibration(outs[0] / "raw" / "calibration.yaml")
+    np.testing.assert_allclose(calib.T_cam_lidar.t, seq.meta.T_cam_lidar.t)
+    assert len((outs[0] / "raw" / "thermal" / "times.csv").read_text().splitlines()) == 5
+
+
+def test_suite_writes_list_and_balanced_names(tmp_path: Path) -> None:
+    out = tmp_path / "val"
+    assert (
+        main(
+            [
+                "simulate",
+                "--suite",
+                "val",
+                "--seed",
+                "1",
+                "--sequences",
+                "2",
+                "--frames",
+                "2",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    names = read_dataset_list(out)
+    assert len(names) == 2 and all(n.startswith("val_") for n in names)
+    assert len({n.split("_", 2)[2] for n in names}) == 2  # two different scenarios
+
+
+def test_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert (
+        main(["simulate", "--scenario", "moonwalk", "--out", str(tmp_path / "x")]) == EXIT_BAD_INPUT
+    )
+    assert "moonwalk" in capsys.readouterr().err
+    assert (
+        main(["simulate", "--scenario", "walk", "--frames", "0", "--out", str(tmp_path / "y")])
+        == EXIT_BAD_INPUT
+    )
