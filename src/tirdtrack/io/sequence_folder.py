@@ -421,6 +421,7 @@ def read_sequence(path: str | Path, check_all_frames: bool = False) -> Sequence:
             loader.raw(i)
         loaders[m] = loader
     per_frame = _read_per_frame(root, mf.per_frame_file, mf.per_frame_keys, n)
+    log.debug("%s: %d frames, %s, per-frame %s", root, n, "+".join(loaders), sorted(per_frame))
     return Sequence(meta, gt, loaders, per_frame=per_frame, path=str(root))
 
 
