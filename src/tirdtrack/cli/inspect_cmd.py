@@ -78,6 +78,7 @@ def run(args: argparse.Namespace) -> int:
         if args.preview:
             out = args.preview
             if len(sequences) > 1:
+                # One sheet per sequence, named after it, beside the requested path.
                 out = out.with_name(f"{out.stem}_{seq.name}{out.suffix or '.png'}")
             write_preview(seq, out, args.frames, (lo, hi))
             print(f"  preview     {out}")

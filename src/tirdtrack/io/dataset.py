@@ -51,6 +51,8 @@ def detect_layout(path: str | Path) -> str:
     root = Path(path)
     if not root.is_dir():
         raise DatasetError(f"{root}: not a folder")
+    # Most specific first: several layouts share groundtruth.txt, so the folders that only one
+    # layout has decide before GOT-10k's bare groundtruth.txt + frames.
     if (root / META_FILE).is_file():
         return "tirdtrack"
     if (root / "infrared").is_dir() and ((root / "infrared.txt").is_file()):
@@ -233,6 +235,7 @@ def _layout_of(seq: Sequence) -> str:
 def summarize_sequence(seq: Sequence, n_sample: int = 8) -> SequenceSummary:
     """Summarise ``seq``, decoding ``n_sample`` evenly spaced depth frames for the fill ratio."""
     idx = sample_indices(len(seq), n_sample)
+    # Sampled frames only: inspect must stay quick on long sequences; --frames trades accuracy.
     fill = None
     if seq.has("depth") and idx.size:
         counts = [np.count_nonzero(np.asarray(seq.load("depth", int(i)))) for i in idx]

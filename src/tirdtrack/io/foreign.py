@@ -64,6 +64,8 @@ def numbered_images(folder: Path) -> list[Path]:
                 groups.setdefault(key, {})[int(match.group(2))] = entry.name
     if not groups:
         raise DatasetError(f"{folder}: no numbered image files ({', '.join(IMAGE_SUFFIXES)})")
+    # Mixed patterns (``i000.jpg`` beside ``000001.jpg``, a known LasHeR pitfall) make the frame
+    # order a guess; refuse instead of interleaving them.
     if len(groups) > 1:
         patterns = sorted(f"{p}N{s}{e}" for p, s, e in groups)
         raise DatasetError(f"{folder}: mixed frame name patterns {patterns}; expected one")
@@ -145,6 +147,8 @@ def _make_loaders(
     if len(set(counts.values())) != 1:
         raise DatasetError(f"{where}: frame counts differ between modalities: {counts}")
     loaders = {m: _ForeignLoader(m, f) for m, f in files.items()}
+    # Foreign layouts declare no size: frame 0 of each modality defines it, later frames are
+    # checked against it as they load (no extra decode).
     first = {m: loader(0) for m, loader in loaders.items()}
     sizes = {m: (int(img.shape[1]), int(img.shape[0])) for m, img in first.items()}
     if len(set(sizes.values())) != 1:
@@ -225,6 +229,7 @@ def read_got10k(path: str | Path, one_based: bool = False) -> Sequence:
     gt_file = root / "groundtruth.txt"
     gt = _shift(read_groundtruth(gt_file, strict=False), one_based)
     extra: dict[str, Any] = {}
+    # The GOT-10k test split publishes only the initial box; unknown is not absent, so say so.
     if gt.shape[0] == 1 and n > 1:
         gt = np.vstack([gt, np.full((n - 1, 4), np.nan)])
         extra["groundtruth"] = "first_frame_only"
@@ -241,7 +246,7 @@ def read_got10k(path: str | Path, one_based: bool = False) -> Sequence:
     if cut is not None:
         per_frame["cut_by_image"] = cut.astype(bool)
     attributes: dict[str, Any] = {}
-    fps = 10.0
+    fps = 10.0  # GOT-10k's annotation rate when meta_info.ini does not state it
     ini = root / "meta_info.ini"
     if ini.exists():
         parser = configparser.ConfigParser(interpolation=None)

@@ -149,6 +149,7 @@ def meta_from_dict(d: Mapping[str, Any], where: str = META_FILE) -> SequenceMeta
             names = "/".join("null" if t is type(None) else t.__name__ for t in types)
             raise _fail(where, f"key {key!r} must be {names}, got {fields[key]!r}")
     version = fields["schema_version"]
+    # A newer file may carry meaning this reader would silently drop: refuse rather than guess.
     if version > SCHEMA_VERSION or version < 1:
         raise _fail(
             where, f"schema_version {version} not supported (this reader knows 1..{SCHEMA_VERSION})"
@@ -156,6 +157,7 @@ def meta_from_dict(d: Mapping[str, Any], where: str = META_FILE) -> SequenceMeta
     for key in ("n_frames", "width", "height"):
         if fields[key] < (0 if key == "n_frames" else 1):
             raise _fail(where, f"key {key!r} must be positive, got {fields[key]}")
+    # Python's json parses integers exactly at any size, so ns stamps beyond 2**53 survive.
     t_ns = fields.get("t_ns", [])
     if not all(isinstance(t, int) and not isinstance(t, bool) for t in t_ns):
         raise _fail(where, "key 't_ns' must be a list of integer nanoseconds")
@@ -272,6 +274,7 @@ def write_meta(
         {"file": PER_FRAME_FILE, "arrays": list(per_frame_keys)} if per_frame_keys else None
     )
     try:
+        # allow_nan=False: Python would write a bare NaN token that other JSON parsers reject.
         # Indented for reading, but the per-frame timestamps on one line (not N lines).
         t_ns = json.dumps(d.pop("t_ns"))
         text = json.dumps(d, indent=2, allow_nan=False, default=_json_default)

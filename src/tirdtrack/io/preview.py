@@ -50,6 +50,7 @@ def _stretch(img: np.ndarray) -> np.ndarray:
     if img.dtype == np.uint8:
         g = img
     else:
+        # Raw counts occupy a narrow band of the 16-bit range; a full-range map would be black.
         lo, hi = np.percentile(img, (1, 99))
         scale = 255.0 / max(float(hi - lo), 1.0)
         g = np.clip((img.astype(np.float32) - lo) * scale, 0, 255).astype(np.uint8)
