@@ -136,12 +136,6 @@ def test_lost_keeps_last_box_and_widens_search() -> None:
     assert factors == pytest.approx([7.5, 8.0, 8.0, 8.0, 8.0])
 
 
-@pytest.mark.xfail(
-    raises=ValueError,
-    strict=False,
-    reason="models.checkpoint.versions() stores torch.__version__ (a TorchVersion object), "
-    "which torch.load(weights_only=True) refuses; reported to engineer models",
-)
 def test_registry_builds_net_from_checkpoint(tmp_path: Path) -> None:
     cfg = tiny_config()
     path = save_checkpoint(tmp_path / "tiny.pt", build_model(cfg), cfg, {})

@@ -19,6 +19,7 @@ import math
 import cv2
 import numpy as np
 
+from tirdtrack.core.boxes import box_iou
 from tirdtrack.core.sequence import Frame
 
 from .base import Tracker, clip_to_image
@@ -60,6 +61,10 @@ class HotBlob(Tracker):
         size_smoothing: weight of the new blob size in the exponential size filter (0..1].
         velocity_smoothing: weight of the newest motion in the velocity estimate (0..1].
         blur_px: Gaussian blur sigma before thresholding (suppresses NETD noise); 0 = none.
+        local_margin: while tracking, the first look is a window this fraction of the size
+            around the prediction; the component overlapping the prediction best is taken.
+        min_overlap: IoU a local component must reach with the prediction; otherwise the wider,
+            gated search runs (and, failing it, the frame counts as lost).
     """
 
     name = "hotblob"
@@ -76,6 +81,8 @@ class HotBlob(Tracker):
         size_smoothing: float = 0.3,
         velocity_smoothing: float = 0.5,
         blur_px: float = 1.0,
+        local_margin: float = 0.4,
+        min_overlap: float = 0.3,
     ) -> None:
         super().__init__()
         if not (isinstance(threshold, int | float) or threshold in ("init", "otsu")):
@@ -91,6 +98,8 @@ class HotBlob(Tracker):
         self.size_smoothing = float(size_smoothing)
         self.velocity_smoothing = float(velocity_smoothing)
         self.blur_px = float(blur_px)
+        self.local_margin = float(local_margin)
+        self.min_overlap = float(min_overlap)
         self._center = np.zeros(2)
         self._size = np.ones(2)
         self._velocity = np.zeros(2)
@@ -132,17 +141,25 @@ class HotBlob(Tracker):
         mask = np.ones(ring.shape, bool)
         oy, ox = y0 - max(0, y0 - my), x0 - max(0, x0 - mx)
         mask[oy : oy + inner.shape[0], ox : ox + inner.shape[1]] = False
-        # the warmest 60 % of the box is the body; the rest is background between the limbs
-        target = float(np.percentile(inner, 70)) if inner.size else float(img.max())
-        background = float(np.median(ring[mask])) if mask.any() else float(np.median(img))
-        self._level = 0.5 * (target + background)
+        # the level that best separates the box from its surroundings: most of the box above it,
+        # as little of the ring as possible (a person never fills the box; clutter fills the ring)
+        inner_v = inner.ravel()
+        ring_v = ring[mask] if mask.any() else img.ravel()
+        levels = np.unique(np.percentile(inner_v, np.linspace(5, 95, 37))) if inner.size else []
+        if len(levels) == 0:
+            self._level = float(np.median(img))
+            return
+        gain = (inner_v[None, :] > levels[:, None]).mean(axis=1) - (
+            ring_v[None, :] > levels[:, None]
+        ).mean(axis=1)
+        self._level = float(levels[int(np.argmax(gain))])
 
     def _window(self, width: int, height: int) -> tuple[int, int, int, int]:
         side = max(self._size) * self.search_factor * self.widen ** min(self._lost, 20)
         half = 0.5 * max(side, 8.0)
         c = self._center + self._velocity
-        x0 = int(max(0, math.floor(c[0] - half)))
-        y0 = int(max(0, math.floor(c[1] - half)))
+        x0 = int(min(max(0, math.floor(c[0] - half)), width - 1))
+        y0 = int(min(max(0, math.floor(c[1] - half)), height - 1))
         x1 = int(min(width, math.ceil(c[0] + half)))
         y1 = int(min(height, math.ceil(c[1] + half)))
         return x0, y0, max(x1, x0 + 1), max(y1, y0 + 1)
@@ -160,9 +177,83 @@ class HotBlob(Tracker):
         k = max(3, round(float(min(self._size)) * 0.15) | 1)
         return cv2.morphologyEx(binary, cv2.MORPH_CLOSE, np.ones((k, k), np.uint8))
 
+    def _accept(self, new_c: np.ndarray, new_s: np.ndarray, width: int, height: int) -> np.ndarray:
+        a = self.velocity_smoothing
+        self._velocity = a * (new_c - self._center) + (1 - a) * self._velocity
+        # the state stays on the image even if a blob at the border drags it outward
+        self._center = np.clip(new_c, 0.0, [width, height])
+        s = self.size_smoothing
+        self._size = s * new_s + (1 - s) * self._size
+        self._lost = 0
+        return clip_to_image(self._box(self._center, self._size), width, height)
+
+    def _track_local(self, img: np.ndarray) -> tuple[np.ndarray, float] | None:
+        """Follow the target inside a margin around the prediction; None if it is not there.
+
+        In cluttered scenes (daylight thermal, warm ground) the person's blob merges with the
+        background as soon as the window is large; near the prediction the warm pixels that
+        overlap the predicted box are the target's, so pick the component that best overlaps it.
+        """
+        height, width = img.shape
+        pred_c = self._center + self._velocity
+        m = self.local_margin * self._size
+        x0 = int(max(0, math.floor(pred_c[0] - self._size[0] / 2 - m[0])))
+        y0 = int(max(0, math.floor(pred_c[1] - self._size[1] / 2 - m[1])))
+        x1 = int(min(width, math.ceil(pred_c[0] + self._size[0] / 2 + m[0])))
+        y1 = int(min(height, math.ceil(pred_c[1] + self._size[1] / 2 + m[1])))
+        if x1 - x0 < 2 or y1 - y0 < 2:
+            return None
+        binary = self._binary(img[y0:y1, x0:x1])
+        n, _, stats, _ = cv2.connectedComponentsWithStats(binary, connectivity=8)
+        if n <= 1:
+            return None
+        st = stats[1:].astype(np.float64)
+        boxes = np.c_[st[:, 0] + x0, st[:, 1] + y0, st[:, 2], st[:, 3]]
+        pb = self._box(pred_c, self._size)
+        iou = box_iou(boxes, pb[None, :])
+        best = int(np.argmax(iou))
+        if iou[best] < self.min_overlap:
+            return None
+        # fragments of the same body: components mostly inside the predicted box
+        ix = np.maximum(
+            0.0,
+            np.minimum(boxes[:, 0] + boxes[:, 2], pb[0] + pb[2]) - np.maximum(boxes[:, 0], pb[0]),
+        )
+        iy = np.maximum(
+            0.0,
+            np.minimum(boxes[:, 1] + boxes[:, 3], pb[1] + pb[3]) - np.maximum(boxes[:, 1], pb[1]),
+        )
+        inter = ix * iy
+        group = (inter >= 0.5 * boxes[:, 2] * boxes[:, 3]) | (np.arange(len(st)) == best)
+        gx0, gy0 = boxes[group, 0].min(), boxes[group, 1].min()
+        gx1 = (boxes[group, 0] + boxes[group, 2]).max()
+        gy1 = (boxes[group, 1] + boxes[group, 3]).max()
+        new_c = np.array([(gx0 + gx1) / 2, (gy0 + gy1) / 2])
+        new_s = np.array([gx1 - gx0, gy1 - gy0])
+        # a blob spanning the whole window is target + background: keep the size and follow the
+        # centroid of the warm pixels inside the predicted box along that axis
+        spans = new_s >= np.array([x1 - x0, y1 - y0]) - 1
+        if spans.any():
+            px0, py0 = int(max(pb[0] - x0, 0)), int(max(pb[1] - y0, 0))
+            px1, py1 = int(max(pb[0] + pb[2] - x0, px0 + 1)), int(max(pb[1] + pb[3] - y0, py0 + 1))
+            ys, xs = np.nonzero(binary[py0:py1, px0:px1])
+            centroid = (
+                np.array([xs.mean() + px0 + x0 + 0.5, ys.mean() + py0 + y0 + 0.5])
+                if len(xs)
+                else pred_c
+            )
+            new_s = np.where(spans, self._size, new_s)
+            new_c = np.where(spans, centroid, new_c)
+        box = self._accept(new_c, new_s, width, height)
+        return box, 0.3 + 0.7 * float(iou[best])
+
     def _track(self, frame: Frame) -> tuple[np.ndarray, float]:
         img = self._image(frame)
         height, width = img.shape
+        if self._lost == 0:
+            local = self._track_local(img)
+            if local is not None:
+                return local
         x0, y0, x1, y1 = self._window(width, height)
         binary = self._binary(img[y0:y1, x0:x1])
         n, _, stats, _ = cv2.connectedComponentsWithStats(binary, connectivity=8)
@@ -200,17 +291,10 @@ class HotBlob(Tracker):
                 new_s = np.array([gx1 - gx0, gy1 - gy0])
                 if new_s[0] * new_s[1] > pred_area * self.max_scale_change**2:
                     new_c, new_s = cen[best], np.array([bw[best], bh[best]])
-                a = self.velocity_smoothing
-                self._velocity = a * (new_c - self._center) + (1 - a) * self._velocity
-                # the state stays on the image even if a blob at the border drags it outward
-                self._center = np.clip(new_c, 0.0, [width, height])
-                s = self.size_smoothing
-                self._size = s * new_s + (1 - s) * self._size
-                self._lost = 0
+                box = self._accept(new_c, new_s, width, height)
                 score = math.exp(-float(dist[best]) / max(diag, 1.0)) * math.exp(
                     -abs(math.log(float(area[best]) / pred_area))
                 )
-                box = clip_to_image(self._box(self._center, self._size), width, height)
                 return box, 0.3 + 0.7 * score
         # lost: coast on the prediction for a few frames, then stand still and widen the search
         self._lost += 1
