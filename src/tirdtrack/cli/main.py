@@ -28,6 +28,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("simulate", "tirdtrack.cli.simulate_cmd", "synthetic TIR + VLP-16 sequences with exact truth"),
     ("convert", "tirdtrack.cli.convert_cmd", "robot log (bag / folder) + calibration → sequence"),
     ("depth", "tirdtrack.cli.depth_cmd", "one point cloud + calibration → metric depth PNG"),
+    ("train", "tirdtrack.cli.train_cmd", "train one stage (config + --init/--resume) into runs/"),
 )
 
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130

@@ -125,6 +125,8 @@ class TrainConfig:
         warmup_epochs: linear warm-up length (may be fractional); cosine annealing follows to
             ``min_lr_ratio``·lr at the last iteration.
         amp: ``"auto"`` = bf16 on a CUDA device that supports it, fp16 otherwise, off on CPU.
+        num_threads: torch intra-op threads of each process (0 = torch's default); on a small
+            shared CPU 1 thread per process is often fastest.
         checkpoint_every, val_every: in epochs; 0 disables (a final checkpoint is always written).
         init_parts: what ``--init thermal:``/``stark:`` copies (``tirdtrack.models.transfer``
             parts; the paper's transfer: backbones into every stream, transformer and heads).
@@ -149,6 +151,7 @@ class TrainConfig:
     score_param_keys: tuple[str, ...] = ("score_head",)
     amp: Literal["auto", "off", "bf16", "fp16"] = "auto"
     device: str = "auto"
+    num_threads: int = 0
     checkpoint_every: int = 10
     keep_last: int = 3
     val_every: int = 10

@@ -160,50 +160,56 @@ def train(
     elif cfg is None:
         raise ValueError("train: a config is needed unless resuming")
     name = cfg.name or cfg.model.name
+    if init is not None and resume is None:
+        parse_init(init)  # a malformed --init fails before anything is built or written
+    device = resolve_device(cfg.train.device, info.local_rank)
+    if cfg.train.num_threads > 0:
+        torch.set_num_threads(cfg.train.num_threads)
+    torch.manual_seed(cfg.train.seed)
+    model = build_model(cfg.model)
+    if init is not None and resume is None:
+        init_summary = apply_init(model, init, cfg.train.init_parts)
+    geometry = CropGeometry.from_model(model)
+    modalities = tuple(model.modalities)
+    base = Path(base_dir) if base_dir is not None else None
+    datasets, weights = load_datasets(cfg.data.train, modalities, base, sim_generator)
+    negative = 0.5 if cfg.train.stage == "score" and cfg.data.negative_prob == 0 else None
+    train_set = build_pair_dataset(
+        cfg.data,
+        datasets,
+        weights,
+        geometry,
+        modalities,
+        cfg.model.encoding,
+        cfg.train.samples_per_epoch,
+        cfg.train.seed,
+        train=True,
+        negative_prob=negative,
+    )
+    val_set = None
+    if cfg.data.val:
+        vd, vw = load_datasets(cfg.data.val, modalities, base, sim_generator)
+        val_set = build_pair_dataset(
+            cfg.data,
+            vd,
+            vw,
+            geometry,
+            modalities,
+            cfg.model.encoding,
+            cfg.train.val_samples,
+            cfg.train.seed + 1,
+            train=False,
+            negative_prob=negative,
+        )
+    # the run directory is created only once everything that can fail on bad input has passed
     if resume is None:
         run_dir = _shared_run_dir(info, True, Path(out), name)
-    device = resolve_device(cfg.train.device, info.local_rank)
     handler, old_level = _attach_log(run_dir, info)
     try:
         if info.is_main and resume is None:
             write_resolved_config(run_dir, cfg)
-        torch.manual_seed(cfg.train.seed)
-        model = build_model(cfg.model)
         if init is not None and resume is None:
-            log.info(apply_init(model, init, cfg.train.init_parts))
-        geometry = CropGeometry.from_model(model)
-        modalities = tuple(model.modalities)
-        base = Path(base_dir) if base_dir is not None else None
-        gen = sim_generator
-        datasets, weights = load_datasets(cfg.data.train, modalities, base, gen)
-        negative = 0.5 if cfg.train.stage == "score" and cfg.data.negative_prob == 0 else None
-        train_set = build_pair_dataset(
-            cfg.data,
-            datasets,
-            weights,
-            geometry,
-            modalities,
-            cfg.model.encoding,
-            cfg.train.samples_per_epoch,
-            cfg.train.seed,
-            train=True,
-            negative_prob=negative,
-        )
-        val_set = None
-        if cfg.data.val:
-            vd, vw = load_datasets(cfg.data.val, modalities, base, gen)
-            val_set = build_pair_dataset(
-                cfg.data,
-                vd,
-                vw,
-                geometry,
-                modalities,
-                cfg.model.encoding,
-                cfg.train.val_samples,
-                cfg.train.seed + 1,
-                train=False,
-                negative_prob=negative,
-            )
+            log.info(init_summary)
         trainer = Trainer(cfg, model, train_set, val_set, run_dir, device, info)
         if resume is not None:
             trainer.resume(ckpt)  # type: ignore[arg-type]
