@@ -102,3 +102,18 @@ def test_rect_skips_primitives_outside_the_view() -> None:
     assert grid.rect(np.array([5.0, 20.0, 0.0]), np.array([5.5, 21.0, 1.0])) is None
     r0, r1, c0, c1 = grid.rect(np.array([5.0, -0.2, -0.2]), np.array([5.5, 0.2, 0.2]))
     assert 0 < c0 < c1 < 64 and 0 < r0 < r1 < 48
+
+
+def test_batched_body_matches_per_part_casting() -> None:
+    from tirdtrack.sim.people import Person, PersonSpec, Trajectory
+    from tirdtrack.sim.raycast import cast_batched
+
+    grid = _pinhole_grid(96, 128, 80.0)
+    person = Person(PersonSpec(), Trajectory(np.array([[0.0, 3.0, 0.2], [2.0, 4.0, -0.3]])))
+    prims, _ = person.primitives(0.7)
+    ids = list(range(100, 100 + len(prims)))
+    a = cast_into(HitBuffer.empty(grid.shape), grid, prims, ids)
+    b = cast_batched(HitBuffer.empty(grid.shape), grid, prims, ids)
+    assert (a.ids >= 0).sum() > 200  # the camera at z = 0 sees the legs and hips
+    np.testing.assert_array_equal(a.ids, b.ids)
+    np.testing.assert_allclose(a.t, b.t, rtol=1e-5)

@@ -289,35 +289,35 @@ class Person:
         limbs = {name: (j0, j1, r) for name, j0, j1, r in joints}
 
         R = _rot_z(p.yaw)
-        origin = np.array([p.x, p.y, 0.0])
-
-        def world(v: np.ndarray) -> tuple[float, float, float]:
-            return tuple(float(c) for c in R @ v + origin)
-
-        prims: list[Primitive] = []
-        for name in PARTS:
-            if name == "head":
-                prims.append(Ellipsoid(world(head_c), R, (0.1 * k, 0.078 * k, 0.118 * k)))
-            elif name == "neck":
-                top = neck0 + np.array([0.0, 0.0, 0.06 * h])
-                prims.append(Capsule(world(neck0 - [0, 0, 0.02 * h]), world(top), 0.05 * k))
-            elif name == "torso":
-                prims.append(Ellipsoid(world(torso_c), R, (0.115 * k * w, 0.175 * k * w, 0.19 * h)))
-            elif name == "pelvis":
-                prims.append(
-                    Ellipsoid(
-                        world(pelvis + np.array([0.0, 0.0, 0.01 * h])),
-                        R,
-                        (0.11 * k * w, 0.165 * k * w, 0.09 * h),
-                    )
-                )
-            elif name.startswith("foot"):
-                an = limbs[name][0]
-                c = an + np.array([0.05 * k, 0.0, -0.035 * k])
-                prims.append(Ellipsoid(world(c), R, (0.12 * k, 0.05 * k, 0.04 * k)))
+        # Every point of the body in body coordinates, moved to the world in one product.
+        names = list(PARTS)
+        local = np.zeros((2 * N_PARTS, 3))
+        local[0] = head_c
+        local[2], local[3] = neck0 - np.array([0, 0, 0.02 * h]), neck0 + np.array([0, 0, 0.06 * h])
+        local[4] = torso_c
+        local[6] = pelvis + np.array([0.0, 0.0, 0.01 * h])
+        for name, (j0, j1, _) in limbs.items():
+            i = names.index(name)
+            if name.startswith("foot"):
+                local[2 * i] = j0 + np.array([0.05 * k, 0.0, -0.035 * k])
             else:
-                j0, j1, r = limbs[name]
-                prims.append(Capsule(world(j0), world(j1), r))
+                local[2 * i], local[2 * i + 1] = j0, j1
+        world = (local @ R.T + np.array([p.x, p.y, 0.0])).tolist()
+        semi = {
+            "head": (0.1 * k, 0.078 * k, 0.118 * k),
+            "torso": (0.115 * k * w, 0.175 * k * w, 0.19 * h),
+            "pelvis": (0.11 * k * w, 0.165 * k * w, 0.09 * h),
+            "foot_l": (0.12 * k, 0.05 * k, 0.04 * k),
+            "foot_r": (0.12 * k, 0.05 * k, 0.04 * k),
+        }
+        prims: list[Primitive] = []
+        for i, name in enumerate(names):
+            if name in semi:
+                prims.append(Ellipsoid(tuple(world[2 * i]), R, semi[name]))
+            elif name == "neck":
+                prims.append(Capsule(tuple(world[2 * i]), tuple(world[2 * i + 1]), 0.05 * k))
+            else:
+                prims.append(Capsule(tuple(world[2 * i]), tuple(world[2 * i + 1]), limbs[name][2]))
         return prims, p
 
     def head_is_hair(self, pose: Pose, hit_xyz: np.ndarray, head: Ellipsoid) -> np.ndarray:

@@ -351,3 +351,98 @@ def cast_into(
             sub_t[m] = t[m]
             buf.ids[r0:r1, c0:c1][m] = pid
     return buf
+
+
+def _capsules_t(caps: list[Capsule], ox, oy, oz, dx, dy, dz) -> np.ndarray:
+    """``(K, n)`` hit distances of ``K`` capsules for ``n`` rays (flat arrays), all at once."""
+    p0 = np.array([c.p0 for c in caps], dtype=np.float64)
+    axis = np.array([c.p1 for c in caps], dtype=np.float64) - p0
+    length = np.maximum(np.linalg.norm(axis, axis=1), 1e-9)
+    u = (axis / length[:, None]).astype(np.float32)
+    r2 = np.array([c.radius**2 for c in caps], np.float32)[:, None]
+    p0 = p0.astype(np.float32)
+    axis = axis.astype(np.float32)
+    length = length.astype(np.float32)[:, None]
+    wx, wy, wz = ox - p0[:, :1], oy - p0[:, 1:2], oz - p0[:, 2:3]
+    wu = wx * u[:, :1] + wy * u[:, 1:2] + wz * u[:, 2:3]
+    du = dx * u[:, :1] + dy * u[:, 1:2] + dz * u[:, 2:3]
+    dd = dx * dx + dy * dy + dz * dz
+    wd = wx * dx + wy * dy + wz * dz
+    ww = wx * wx + wy * wy + wz * wz
+    qa = dd - du * du
+    qb = wd - wu * du
+    with np.errstate(divide="ignore", invalid="ignore"):
+        disc = qb * qb - qa * (ww - wu * wu - r2)
+        t_cyl = (-qb - np.sqrt(disc)) / qa
+        y = wu + t_cyl * du
+        body = (disc >= 0) & (y >= 0) & (y <= length) & (t_cyl > _EPS)
+        cap_far = np.where(np.isfinite(y), y > length, du < 0)
+        cx = np.where(cap_far, wx - axis[:, :1], wx)
+        cy = np.where(cap_far, wy - axis[:, 1:2], wy)
+        cz = np.where(cap_far, wz - axis[:, 2:3], wz)
+        sb = cx * dx + cy * dy + cz * dz
+        sdisc = sb * sb - dd * (cx * cx + cy * cy + cz * cz - r2)
+        t_cap = (-sb - np.sqrt(sdisc)) / dd
+        cap = (disc >= 0) & (sdisc >= 0) & (t_cap > _EPS)
+    return np.where(body, t_cyl, np.where(cap, t_cap, np.inf))
+
+
+def _ellipsoids_t(ells: list[Ellipsoid], ox, oy, oz, dx, dy, dz) -> np.ndarray:
+    """``(K, n)`` hit distances of ``K`` ellipsoids for ``n`` rays (flat arrays)."""
+    M = np.stack([np.asarray(e.R).T / np.asarray(e.semi_axes)[:, None] for e in ells])
+    M = M.astype(np.float32)  # (K, 3, 3): world offset → unit-sphere coordinates
+    c = np.array([e.center for e in ells], np.float32)
+    px, py, pz = ox - c[:, :1], oy - c[:, 1:2], oz - c[:, 2:3]
+    qa = qb = qc = 0.0
+    for i in range(3):
+        lo = M[:, i, :1] * px + M[:, i, 1:2] * py + M[:, i, 2:3] * pz
+        ld = M[:, i, :1] * dx + M[:, i, 1:2] * dy + M[:, i, 2:3] * dz
+        qa = qa + ld * ld
+        qb = qb + lo * ld
+        qc = qc + lo * lo
+    with np.errstate(invalid="ignore"):
+        disc = qb * qb - qa * (qc - 1.0)
+        t = (-qb - np.sqrt(disc)) / qa
+    return np.where((disc >= 0) & (t > _EPS), t, np.inf)
+
+
+def cast_batched(
+    buf: HitBuffer, grid: RayGrid, prims: list[Capsule | Ellipsoid], ids: list[int]
+) -> HitBuffer:
+    """Like :func:`cast_into` for one articulated body, testing all its parts at once.
+
+    All parts share the body's culling rectangle and are evaluated as ``(parts, rays)`` arrays:
+    a few dozen array operations in total instead of a few dozen per part, which wins where the
+    rectangle holds few rays (the VLP-16's coarse grid).
+    """
+    bb = [p.bounds() for p in prims]
+    r0, r1, c0, c1 = (
+        int(v)
+        for v in grid.rects(np.min([b[0] for b in bb], axis=0), np.max([b[1] for b in bb], axis=0))[
+            0
+        ]
+    )
+    if r0 >= r1 or c0 >= c1:
+        return buf
+    ox, oy, oz, dx, dy, dz = (
+        np.ravel(v)[None] if np.ndim(v) else v for v in grid.view((r0, r1, c0, c1))
+    )
+    groups = [(Capsule, _capsules_t), (Ellipsoid, _ellipsoids_t)]
+    best_t = np.full(((r1 - r0) * (c1 - c0)), np.inf, np.float32)
+    best_id = np.full(best_t.shape, -1, np.int32)
+    for cls, fn in groups:
+        sel = [k for k, p in enumerate(prims) if isinstance(p, cls)]
+        if not sel:
+            continue
+        t = fn([prims[k] for k in sel], ox, oy, oz, dx, dy, dz)
+        k = np.argmin(t, axis=0)
+        tk = t[k, np.arange(t.shape[1])]
+        better = tk < best_t
+        best_t[better] = tk[better]
+        best_id[better] = np.asarray([ids[j] for j in sel], np.int32)[k[better]]
+    shape = (r1 - r0, c1 - c0)
+    sub_t = buf.t[r0:r1, c0:c1]
+    m = best_t.reshape(shape) < sub_t
+    sub_t[m] = best_t.reshape(shape)[m]
+    buf.ids[r0:r1, c0:c1][m] = best_id.reshape(shape)[m]
+    return buf

@@ -38,7 +38,7 @@ from tirdtrack.io.pointcloud import PointCloud
 from .lidar import N_SECTORS, POINT_DTYPE, SECTOR_DEG, Vlp16
 from .people import HEAD, N_PARTS
 from .radiometry import AgcState, ThermalSensor, radiance_to_temp_c, scene_radiance
-from .raycast import HitBuffer, RayGrid, cast_into
+from .raycast import HitBuffer, RayGrid, cast_batched, cast_into
 from .scenarios import ScenarioSpec
 
 __all__ = ["PERSON_ID0", "Rig", "SimFrame", "Simulator"]
@@ -417,7 +417,7 @@ class Simulator:
         people = self.spec.scene.people
         for k, p in enumerate(people):
             prims, _ = p.primitives(t_mid)
-            cast_into(buf, grid, prims, [PERSON_ID0 + 100 * k + j for j in range(N_PARTS)])
+            cast_batched(buf, grid, prims, [PERSON_ID0 + 100 * k + j for j in range(N_PARTS)])
         is_person = buf.ids >= PERSON_ID0
         sid = np.clip(buf.ids, 0, len(self._tables["reflectivity"]) - 1)
         owner = np.where(is_person, (buf.ids - PERSON_ID0) // 100, -1)

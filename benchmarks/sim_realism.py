@@ -1,0 +1,148 @@
+"""Realism of the simulated VLP-16 against the reference facts and the real capture.
+
+Prints Markdown tables:
+1. LiDAR pixel fill and scanline spacing in the 256×192 thermal image (reference
+   lidar-and-sensors.md §3.3: ~8 % if every ray returned, ~5.5 % ground + wall, 9–10 px between
+   lines at the centre column);
+2. points on a person standing at 3, 5, 10 m (§3.3: ~750 pts / 16 beams / 46×160 px at 3 m,
+   290 / 10 / 27×96 at 5 m, 75 / 5 / 14×48 at 10 m);
+3. one simulated full sweep against the real VLP-16 capture in ../shared/data/vlp16 (points per
+   sweep, ring elevations, firing-time pattern), decoded with ``tirdtrack.io.pcap``.
+
+Usage: ``.venv/bin/python benchmarks/sim_realism.py [--shared ../shared/data]``
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from tirdtrack.sim.lidar import FIRING_CYCLE_NS, LASER_STEP_NS
+from tirdtrack.sim.people import Person, PersonSpec, Trajectory
+from tirdtrack.sim.scenarios import SCENARIOS, RobotPath, ScenarioSpec, build_scenario
+from tirdtrack.sim.scene import build_room, finalize
+from tirdtrack.sim.simulator import Rig, Simulator
+
+
+def fill_and_spacing() -> None:
+    print("### LiDAR pixel fill and scanline spacing (256×192, HFOV 50°, 10 Hz)\n")
+    print("| scenario | fill (mean of 10 frames) | rows hit at centre column | median gap px |")
+    print("|---|---|---|---|")
+    for name in SCENARIOS:
+        sim = Simulator(build_scenario(name, 0, 2.0), Rig(), seed=0)
+        fills, gaps, nrows = [], [], []
+        for f in sim.frames(50):
+            if f.index % 5:
+                continue
+            fills.append(float((f.depth_m > 0).mean()))
+            col = (f.depth_m[:, 126:130] > 0).any(axis=1)
+            rows = np.flatnonzero(col)
+            # Merge adjacent rows of one (slightly curved) scanline.
+            starts = rows[np.concatenate([[True], np.diff(rows) > 1])]
+            nrows.append(len(starts))
+            if len(starts) > 1:
+                gaps.append(float(np.median(np.diff(starts))))
+        print(
+            f"| {name} | {100 * np.mean(fills):.1f} % | {np.mean(nrows):.1f} | "
+            f"{np.median(gaps):.1f} |"
+        )
+    print("\nReference §3.3: 8.0 % if every ray returns, ~5.5 % ground + wall scene; 9–10 px.\n")
+
+
+def _standing(range_m: float) -> ScenarioSpec:
+    rng = np.random.default_rng(0)
+    wp = np.array([[0.0, range_m, 0.0], [10.0, range_m, 0.0]])
+    scene = build_room(
+        "corridor", rng, 21.0, wp[:, 1:], length_m=range_m + 6.0, clutter=0.0, heat_sources=0.0
+    )
+    scene.people = [Person(PersonSpec(height_m=1.75), Trajectory(wp, initial_yaw=np.pi))]
+    finalize(scene, rng)
+    return ScenarioSpec("standing", scene, RobotPath.static(), ("standing",))
+
+
+def person_points() -> None:
+    print("### Points on a 1.75 m person facing the robot (one camera-field pass)\n")
+    print("| range | LiDAR points on person | beams | GT box w×h px | ref. points / beams / box |")
+    print("|---|---|---|---|---|")
+    ref = {3.0: "~750 / 16 / 46×160", 5.0: "290 / 10 / 27×96", 10.0: "75 / 5 / 14×48"}
+    for r in (3.0, 5.0, 10.0):
+        sim = Simulator(_standing(r), Rig(), seed=0)
+        pts = np.concatenate([sim.lidar_sector(0, j) for j in sim._fov_sectors])
+        on = pts[pts["label"] == 0]
+        f = sim.frame(0)
+        w, h = f.box_xywh[2], f.box_xywh[3]
+        print(
+            f"| {r:.0f} m | {len(on)} | {len(np.unique(on['ring']))} | {w:.0f}×{h:.0f} | {ref[r]} |"
+        )
+    print(
+        "\nThe reference models the person as a 0.25 m-radius cylinder (0.5 m wide); the "
+        "articulated walker is narrower at the legs and head, hence fewer points.\n"
+    )
+
+
+def _sweep_stats(t_ns: np.ndarray, ring: np.ndarray, xyz: np.ndarray) -> dict[str, str]:
+    el = np.rad2deg(np.arctan2(xyz[:, 2], np.hypot(xyz[:, 0], xyz[:, 1])))
+    med = [np.median(el[ring == r]) for r in range(16) if np.any(ring == r)]
+    order = np.argsort(t_ns, kind="stable")
+    t, rg = t_ns[order], ring[order]
+    same = []
+    az = np.rad2deg(np.arctan2(-xyz[order, 1], xyz[order, 0]))
+    daz = []
+    for r in range(16):
+        m = rg == r
+        d = np.diff(t[m])
+        same.append(d)
+        a = np.diff(az[m])
+        daz.append(a[(a > 0) & (a < 1.0)])
+    same = np.concatenate(same)
+    daz = np.concatenate(daz)
+    # Offsets of each firing inside its 55.296 µs sequence: multiples of 2.304 µs.
+    slots = np.mod(np.round(np.mod(t - t[0], FIRING_CYCLE_NS) / LASER_STEP_NS), 24)
+    offs_us = np.unique(slots) * LASER_STEP_NS / 1000
+    return {
+        "points": f"{len(t_ns):,}",
+        "ring medians (deg)": f"{med[0]:+.2f} … {med[-1]:+.2f} ({len(med)} rings)",
+        "mode Δt same ring (µs)": f"{np.bincount(np.round(same / 1000).astype(int)).argmax()}",
+        "firing slots in a 55.296 µs sequence (µs)": f"{offs_us.min():.3f} … {offs_us.max():.3f}, "
+        f"{len(offs_us)} values",
+        "median Δazimuth same ring (deg)": f"{np.median(daz):.3f}",
+    }
+
+
+def sweep_vs_real(shared: Path) -> None:
+    from tirdtrack.io.pcap import read_vlp16_pcap
+
+    sim = Simulator(build_scenario("walk", 0, 1.0), Rig(), seed=0)
+    _, pts = next(iter(sim.sweeps(1)))
+    xyz = np.stack([pts["x"], pts["y"], pts["z"]], -1)
+    simulated = _sweep_stats(pts["t_ns"], pts["ring"].astype(int), xyz)
+    pcap = shared / "vlp16" / "velodyne_vlp16.pcap"
+    scans = read_vlp16_pcap(pcap, include_partial=False)
+    real = scans[0]
+    real_stats = _sweep_stats(real.point_times_ns(), real.ring.astype(int), real.xyz)
+    print("### One full sweep: simulated (indoor classroom) vs real capture (outdoor, 2014)\n")
+    print("| quantity | simulated | real VLP-16 (shared/data/vlp16) |")
+    print("|---|---|---|")
+    for k in simulated:
+        print(f"| {k} | {simulated[k]} | {real_stats[k]} |")
+    print(
+        "\nThe real sweep has fewer points because outdoors the upper beams see sky (no "
+        "return); indoors every beam hits a wall, floor or ceiling.\n"
+    )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument(
+        "--shared", type=Path, default=Path(__file__).resolve().parents[2] / "shared" / "data"
+    )
+    args = ap.parse_args()
+    fill_and_spacing()
+    person_points()
+    sweep_vs_real(args.shared)
+
+
+if __name__ == "__main__":
+    main()
