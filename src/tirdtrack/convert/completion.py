@@ -73,19 +73,23 @@ def _check(depth_m: np.ndarray) -> np.ndarray:
     d = np.asarray(depth_m, dtype=np.float32)
     if d.ndim != 2:
         raise ValueError(f"depth completion: expected an (H, W) map, got shape {d.shape}")
-    if not np.isfinite(d).all():
-        raise ValueError("depth completion: the depth map contains NaN/inf (0 means no return)")
-    if (d > MAX_DEPTH_M).any():
+    # One pass: max() propagates NaN, and catches +inf and out-of-range depths.
+    mx = float(d.max()) if d.size else 0.0
+    if not mx <= MAX_DEPTH_M:
+        if not np.isfinite(d).all():
+            raise ValueError("depth completion: the depth map contains NaN/inf (0 means no return)")
         raise ValueError(f"depth completion: depths beyond {MAX_DEPTH_M} m are not supported")
     return d
 
 
 def _invert(d: np.ndarray) -> np.ndarray:
-    return np.where(d > _VALID_M, np.float32(MAX_DEPTH_M) - d, np.float32(0.0))
+    inv = np.float32(MAX_DEPTH_M) - d
+    inv *= d > _VALID_M
+    return inv
 
 
 def _reinvert(inv: np.ndarray) -> np.ndarray:
-    return np.where(inv > _VALID_M, np.float32(MAX_DEPTH_M) - inv, np.float32(0.0))
+    return _invert(inv)  # the same map: MAX − x on valid pixels, 0 elsewhere
 
 
 def _fill_empty(inv: np.ndarray, kernel: np.ndarray) -> np.ndarray:
@@ -101,43 +105,54 @@ def _extend_top(inv: np.ndarray) -> np.ndarray:
     """Copy each column's top-most valid value to all rows above it (IP-Basic extrapolation)."""
     H, W = inv.shape
     rows = _rows(H)
-    top = np.where(inv > _VALID_M, rows, np.int16(H)).min(axis=0)
+    # max over rows of valid·(H − row) is H − (top-most valid row); 0 for an empty column.
+    top = H - ((inv > _VALID_M) * (np.int16(H) - rows)).max(axis=0)
     # Columns with no value get top = H and a fill value of 0, i.e. stay empty.
     top_val = inv[np.minimum(top, H - 1), np.arange(W)] * (top < H)
     return np.where(rows < top[None, :], top_val[None, :], inv)
 
 
-def _extend_bottom_inverse_linear(d: np.ndarray, sparse: np.ndarray, min_m: float) -> np.ndarray:
+def _extend_bottom_inverse_linear(
+    d: np.ndarray, sparse: np.ndarray, min_m: float, beam_gap: float
+) -> np.ndarray:
     """Fill rows below each column's lowest *sparse* sample, linear in ``1/Z`` along the column.
 
     The slope comes from the two lowest sparse samples of the column when they are at least
-    3 rows apart and ``1/Z`` grows downwards (a floor); otherwise the last value is copied.
+    3 rows apart and ``1/Z`` grows downwards (a floor); otherwise the last value is copied. Only
+    samples within four scanline gaps of the image's lowest sample are considered (the bottom
+    scanlines), which keeps the work to a band of rows. Modifies and returns ``d``.
     """
     H, W = d.shape
-    rows = _rows(H)
-    valid = sparse > 0
-    r1 = np.where(valid, rows, np.int16(-1)).max(axis=0)
-    has = r1 >= 0
-    if not has.any():
+    occupied = np.flatnonzero(sparse.max(axis=1) > 0)
+    if occupied.size == 0:
         return d
-    r2 = np.where(valid & (rows < r1[None, :]), rows, np.int16(-1)).max(axis=0)
+    b0 = max(0, int(occupied[-1]) - int(4 * beam_gap))
+    band = sparse[b0:]
+    rows1 = np.arange(1, H - b0 + 1, dtype=np.int16)[:, None]
+    valid = band > 0
+    # Lowest valid row + 1 per column within the band (0 = none), by a max over valid·(row + 1).
+    r1p = (valid * rows1).max(axis=0)
+    has = r1p > 0
+    r1 = r1p.astype(np.int64) - 1
+    # Second-lowest: the same over the rows strictly above r1.
+    r2p = ((valid & (rows1 <= r1[None, :])) * rows1).max(axis=0)
+    r2 = r2p.astype(np.int64) - 1
     cols = np.arange(W)
-    inv1 = 1.0 / np.maximum(sparse[np.maximum(r1, 0), cols], 1e-3)
-    inv2 = 1.0 / np.maximum(sparse[np.maximum(r2, 0), cols], 1e-3)
+    inv1 = 1.0 / np.maximum(band[np.maximum(r1, 0), cols], 1e-3)
+    inv2 = 1.0 / np.maximum(band[np.maximum(r2, 0), cols], 1e-3)
     drow = (r1 - r2).astype(np.float32)
     slope = np.where((r2 >= 0) & (drow >= 3), (inv1 - inv2) / np.maximum(drow, 1.0), 0.0)
-    slope = np.maximum(slope, 0.0)
-    # Only the block below the highest "lowest sample" needs work.
-    start = int(r1[has].min()) + 1
-    if start >= H:
+    slope = np.maximum(slope, 0.0).astype(np.float32)
+    start = int(r1[has].min()) + 1 if has.any() else H - b0
+    if start + b0 >= H:
         return d
-    sub_rows = rows[start:]
-    ext = 1.0 / (inv1[None, :] + slope[None, :] * (sub_rows - r1[None, :]))
-    ext = np.clip(ext, min_m, MAX_DEPTH_M).astype(np.float32)
-    below = (sub_rows > r1[None, :]) & has[None, :]
-    out = d.copy()
-    out[start:] = np.where(below, ext, d[start:])
-    return out
+    sub_rows = np.arange(start, H - b0, dtype=np.float32)[:, None]
+    r1f = r1.astype(np.float32)[None, :]  # float32 throughout: int64 would promote to float64
+    ext = np.float32(1.0) / (inv1.astype(np.float32)[None, :] + slope[None, :] * (sub_rows - r1f))
+    np.clip(ext, min_m, MAX_DEPTH_M, out=ext)
+    below = (sub_rows > r1f) & has[None, :]
+    d[b0 + start :] = np.where(below, ext, d[b0 + start :])
+    return d
 
 
 def ip_basic_fast(depth_m: np.ndarray, *, extrapolate: bool = True) -> np.ndarray:
@@ -197,7 +212,7 @@ def complete_depth(
         inv = _extend_top(inv)
     out = _reinvert(inv)
     if extrapolate:
-        out = _extend_bottom_inverse_linear(out, d, min_depth_m)
+        out = _extend_bottom_inverse_linear(out, d, min_depth_m, beam_gap)
         if not out.all():
             out = _reinvert(_fill_empty(_invert(out), np.ones((31, 31), np.uint8)))
     return out

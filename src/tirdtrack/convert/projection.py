@@ -24,7 +24,6 @@ With a zero baseline it removes nothing.
 
 from __future__ import annotations
 
-import functools
 import logging
 from dataclasses import dataclass
 
@@ -91,8 +90,23 @@ def _as_points(points_lidar: np.ndarray) -> np.ndarray:
     return xyz
 
 
-@functools.lru_cache(maxsize=32)
+_BOUNDS_CACHE: dict[int, tuple[PinholeCamera, tuple[float, float, float, float]]] = {}
+
+
 def _normalised_bounds(camera: PinholeCamera) -> tuple[float, float, float, float]:
+    # Keyed by identity (hashing the dataclass costs more than the lookup saves); the stored
+    # camera keeps the id from being reused while the entry lives.
+    hit = _BOUNDS_CACHE.get(id(camera))
+    if hit is not None and hit[0] is camera:
+        return hit[1]
+    if len(_BOUNDS_CACHE) > 64:
+        _BOUNDS_CACHE.clear()
+    b = _compute_bounds(camera)
+    _BOUNDS_CACHE[id(camera)] = (camera, b)
+    return b
+
+
+def _compute_bounds(camera: PinholeCamera) -> tuple[float, float, float, float]:
     """Undistorted normalised-coordinate box that maps into the image (plus a 10 % margin).
 
     Points outside it cannot land in the image, so they are culled before the per-point work. The
@@ -153,13 +167,17 @@ def project_points(
     xn = (q @ R[0] + t[0]) / z
     yn = (q @ R[1] + t[1]) / z
     x0, x1, y0, y1 = _normalised_bounds(camera)
-    ok = np.flatnonzero((xn >= x0) & (xn <= x1) & (yn >= y0) & (yn <= y1))
-    keep, z, xn, yn = keep[ok], z[ok], xn[ok], yn[ok]
-    q = np.take(q, ok, axis=0)
     r2 = np.einsum("ij,ij->i", q, q)
-    ok = np.flatnonzero((r2 >= min_range_m**2) & (r2 <= max_range_m**2))
+    ok = np.flatnonzero(
+        (xn >= x0)
+        & (xn <= x1)
+        & (yn >= y0)
+        & (yn <= y1)
+        & (r2 >= min_range_m**2)
+        & (r2 <= max_range_m**2)
+    )
     keep, z, xn, yn = keep[ok], z[ok], xn[ok], yn[ok]
-    if camera.has_distortion:
+    if any(camera.dist):
         xn, yn = camera.distort_normalized(xn, yn)
     # OpenCV convention: pixel i's centre is at u = i, so the containing pixel is floor(u + 0.5).
     col = np.floor(camera.fx * xn + camera.cx + 0.5).astype(np.int64)
