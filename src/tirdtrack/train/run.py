@@ -172,6 +172,8 @@ def train(
     geometry = CropGeometry.from_model(model)
     modalities = tuple(model.modalities)
     base = Path(base_dir) if base_dir is not None else None
+    if info.distributed and not info.is_main:
+        dist.barrier()  # rank 0 fills missing simulator caches first; the others then read them
     datasets, weights = load_datasets(cfg.data.train, modalities, base, sim_generator)
     negative = 0.5 if cfg.train.stage == "score" and cfg.data.negative_prob == 0 else None
     train_set = build_pair_dataset(
@@ -201,6 +203,8 @@ def train(
             train=False,
             negative_prob=negative,
         )
+    if info.distributed and info.is_main:
+        dist.barrier()
     # the run directory is created only once everything that can fail on bad input has passed
     if resume is None:
         run_dir = _shared_run_dir(info, True, Path(out), name)

@@ -78,12 +78,13 @@ class DistInfo:
 
 @dataclass
 class TrainResult:
-    """What a finished (or stopped) run leaves behind."""
+    """What a finished (or stopped) run leaves behind (``model``: the trained, unwrapped net)."""
 
     run_dir: Path
     final_checkpoint: Path | None
     epochs_done: int
     history: list[dict[str, float]] = field(default_factory=list)
+    model: nn.Module | None = None
 
 
 def make_run_dir(root: str | Path, name: str) -> Path:
@@ -442,11 +443,13 @@ class Trainer:
                     dist.barrier()
             if self.epoch == self.tcfg.epochs:
                 final = self.save(self.run_dir / "final.pt")
+                if self.dist.distributed:
+                    dist.barrier()  # every rank returns only once the file exists
         finally:
             if self._writer is not None:
                 self._writer.close()
                 self._writer = None
-        return TrainResult(self.run_dir, final, self.epoch, self.history)
+        return TrainResult(self.run_dir, final, self.epoch, self.history, self.model)
 
     # -- logging ---------------------------------------------------------------------------------
     def _progress(self, loader: Any, desc: str) -> Iterator[Any] | Any:

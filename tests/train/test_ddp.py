@@ -1,0 +1,69 @@
+"""Two-process DDP over gloo on the CPU: the same code path torchrun uses on GPUs."""
+
+from __future__ import annotations
+
+import os
+import socket
+from pathlib import Path
+
+import pytest
+import torch
+import torch.multiprocessing as mp
+
+from tirdtrack.config import load_config
+from tirdtrack.models.checkpoint import read_checkpoint
+from tirdtrack.train import train
+
+CONFIGS = Path(__file__).resolve().parents[2] / "configs" / "train"
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _worker(rank: int, world: int, port: int, overrides: list[str], tmp: str, gen) -> None:  # type: ignore[no-untyped-def]
+    os.environ.update(
+        MASTER_ADDR="127.0.0.1",
+        MASTER_PORT=str(port),
+        RANK=str(rank),
+        WORLD_SIZE=str(world),
+        LOCAL_RANK=str(rank),
+    )
+    torch.set_num_threads(1)
+    cfg = load_config(CONFIGS / "tird_fast.yaml", overrides)
+    res = train(cfg, out=Path(tmp) / "runs", base_dir=Path(tmp), sim_generator=gen)
+    # each rank saves its own weights: DDP must have kept them identical
+    torch.save(res.model.state_dict(), Path(tmp) / f"rank{rank}.pt")
+    torch.distributed.destroy_process_group()
+
+
+@pytest.mark.slow
+def test_two_process_gloo(tmp_path: Path, tiny, sim_generator) -> None:  # type: ignore[no-untyped-def]
+    over = [
+        *tiny,
+        "train.epochs=2",
+        "train.batch_size=1",
+        "train.samples_per_epoch=4",
+        "train.checkpoint_every=1",
+    ]
+    mp.spawn(
+        _worker, args=(2, _free_port(), over, str(tmp_path), sim_generator), nprocs=2, join=True
+    )
+    run = tmp_path / "runs" / "tird_fast-001"
+    assert not (tmp_path / "runs" / "tird_fast-002").exists()  # one shared run directory
+    ckpt = read_checkpoint(run / "final.pt")
+    extra = ckpt["extra"]
+    assert extra["world_size"] == 2 and extra["epoch"] == 2
+    assert extra["iteration"] == 4  # 4 samples / (1 per process x 2 processes) x 2 epochs
+    lines = (run / "metrics.jsonl").read_text().splitlines()
+    assert len(lines) == 2 and "val/iou" in lines[-1]
+    r0 = torch.load(tmp_path / "rank0.pt", weights_only=True)
+    r1 = torch.load(tmp_path / "rank1.pt", weights_only=True)
+    params = {
+        n for n, _ in ckpt["model_state"].items() if "running" not in n and "num_batches" not in n
+    }
+    for k in params:
+        torch.testing.assert_close(r0[k], r1[k], rtol=0, atol=0, msg=k)
+        torch.testing.assert_close(ckpt["model_state"][k], r0[k], rtol=0, atol=0, msg=k)
