@@ -64,27 +64,27 @@ def test_sequence_with_raw_streams_is_byte_identical_twice(tmp_path: Path) -> No
 
 def test_suite_writes_list_and_balanced_names(tmp_path: Path) -> None:
     out = tmp_path / "val"
-    assert (
-        main(
-            [
-                "simulate",
-                "--suite",
-                "val",
-                "--seed",
-                "1",
-                "--sequences",
-                "2",
-                "--frames",
-                "2",
-                "--out",
-                str(out),
-            ]
-        )
-        == 0
-    )
+    args = [
+        "simulate",
+        "--suite",
+        "val",
+        "--seed",
+        "1",
+        "--sequences",
+        "2",
+        "--frames",
+        "2",
+        "--rgb",
+        "dark",
+        "--out",
+    ]
+    assert main([*args, str(out)]) == 0
     names = read_dataset_list(out)
     assert len(names) == 2 and all(n.startswith("val_") for n in names)
     assert len({n.split("_", 2)[2] for n in names}) == 2  # two different scenarios
+    seq = read_sequence(out / names[0])
+    assert seq.modalities == ("tir", "depth", "rgb") and "val" in seq.meta.tags
+    assert seq.meta.attributes["rgb_lighting"] == "dark"
 
 
 def test_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
