@@ -151,3 +151,14 @@ def test_shape_mismatch_is_rejected() -> None:
         SequenceRun("x", np.zeros((3, 4)), np.zeros((2, 4)), 10, 10)
     with pytest.raises(ValueError, match="curve_absent"):
         Protocol(curve_absent="ignore")
+
+
+def test_init_frame_is_the_first_visible_frame() -> None:
+    run = _four_frames()
+    gt = np.vstack([[NAN4], run.gt_xywh])
+    pred = np.vstack([run.pred_xywh[:1], run.pred_xywh])
+    late = SequenceRun("late", gt, pred, 100, 100, np.r_[0.0, run.confidence])
+    s, ref = score_tracker([late]), score_tracker([run])
+    assert s.ao == pytest.approx(ref.ao)  # the init frame (now frame 1) is dropped
+    assert s.lt_f == pytest.approx(ref.lt_f)  # the init frame is VOT's empty region
+    assert s.auc == pytest.approx(47 / 105)  # one more (absent, missed) frame of five

@@ -65,10 +65,16 @@ def test_parallel_workers_give_the_same_boxes(
         np.testing.assert_array_equal(a, b)
 
 
-def test_sequence_without_first_box_is_rejected(tmp_path: Path) -> None:
+def test_sequence_opening_with_target_hidden_starts_at_first_box(tmp_path: Path) -> None:
     from blobworld import blob_sequence
 
-    seq = blob_sequence(4)
-    seq.gt_xywh[0] = np.nan
-    with pytest.raises(ValueError, match="frame 0 has no ground-truth box"):
-        run_dataset(TrackerSpec("identity"), [seq], tmp_path / "r", progress=False)
+    seq = blob_sequence(6)
+    seq.gt_xywh[:2] = np.nan
+    run_dataset(TrackerSpec("identity"), [seq], tmp_path / "r", progress=False)
+    res = read_results(tmp_path / "r", "blob", n_frames=6)
+    np.testing.assert_array_equal(res.boxes_xywh, np.tile(seq.gt_xywh[2], (6, 1)))
+    np.testing.assert_array_equal(res.confidence, [0, 0, 1, 1, 1, 1])
+    assert res.time_s[0] == 0.0 and res.time_s[2] > 0
+    seq.gt_xywh[:] = np.nan
+    with pytest.raises(ValueError, match="no frame has a ground-truth box"):
+        run_dataset(TrackerSpec("identity"), [seq], tmp_path / "r2", progress=False)

@@ -5,6 +5,8 @@ Inputs are plain arrays (one :class:`SequenceRun` per sequence and tracker); eve
 a :class:`~tirdtrack.eval.protocol.Protocol`. Nothing here reads files or imports a model, so the
 results of any tracker can be scored. A NaN prediction on a frame where the target is visible
 scores IoU 0 and an infinite centre error (a tracker that said "absent" when it was not).
+"Frame 0" in the protocol means the initialisation frame, the first frame with a ground-truth box
+(the runner starts trackers there when a sequence opens with the target hidden).
 """
 
 from __future__ import annotations
@@ -76,6 +78,13 @@ class SequenceRun:
         return int(np.asarray(self.gt_xywh).shape[0])
 
     @property
+    def init_index(self) -> int:
+        """The initialisation frame: the first with a ground-truth box (0 in every benchmark;
+        later only when a sequence starts with the target hidden). ``N`` if none is visible."""
+        vis = np.flatnonzero(self.visible)
+        return int(vis[0]) if len(vis) else self.n_frames
+
+    @property
     def visible(self) -> np.ndarray:
         """``(N,)`` bool, True where the ground truth is a finite box."""
         return np.all(np.isfinite(np.asarray(self.gt_xywh, dtype=np.float64)), axis=1)
@@ -91,7 +100,7 @@ def ao_ious(run: SequenceRun, protocol: Protocol = DEFAULT_PROTOCOL) -> np.ndarr
     pred = np.asarray(run.pred_xywh, dtype=np.float64)
     keep = run.visible.copy()
     if protocol.ao_drop_first_frame:
-        keep[:1] = False
+        keep[: run.init_index + 1] = False
     iou = frame_iou(protocol.ao_iou, pred[keep], gt[keep], run.width, run.height)
     return np.nan_to_num(iou, nan=0.0)
 
@@ -132,8 +141,9 @@ def curve_errors(
     gt = np.asarray(run.gt_xywh, dtype=np.float64)
     pred = np.asarray(run.pred_xywh, dtype=np.float64).copy()
     vis = run.visible
-    if protocol.curve_first_frame_gt and run.n_frames and vis[0]:
-        pred[0] = gt[0]
+    k = run.init_index
+    if protocol.curve_first_frame_gt and k < run.n_frames:
+        pred[k] = gt[k]
     iou = np.nan_to_num(frame_iou(protocol.curve_iou, pred, gt, run.width, run.height), nan=0.0)
     ce = np.nan_to_num(center_error(pred, gt), nan=np.inf)
     nce = np.nan_to_num(normalized_center_error(pred, gt), nan=np.inf)
@@ -168,9 +178,10 @@ def lt_inputs(
     n = run.n_frames
     conf = np.zeros(n) if run.confidence is None else np.asarray(run.confidence, np.float64).copy()
     pred_empty = np.zeros(n, dtype=bool)
-    if protocol.lt_first_frame == "vot_init" and n:
-        pred_empty[0] = True
-        conf[0] = 0.0
+    k = run.init_index
+    if protocol.lt_first_frame == "vot_init" and k < n:
+        pred_empty[k] = True
+        conf[k] = 0.0
     if protocol.lt_iou == "vot_raster":
         ov = iou_vot_raster(pred, gt, run.width, run.height, pred_empty=pred_empty)
     else:

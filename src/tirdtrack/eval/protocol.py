@@ -5,6 +5,7 @@ frames are excluded or count as misses, whether IoUs are pooled over frames or a
 sequence, how boxes are clipped and whether IoU is continuous or rasterised. A :class:`Protocol`
 fixes each choice; reports print :meth:`Protocol.describe` so that a number is never quoted without
 the rules that produced it. The defaults follow the toolkit each metric is usually quoted from.
+"Frame 0" below is the initialisation frame: the first frame with a ground-truth box.
 """
 
 from __future__ import annotations

@@ -65,6 +65,7 @@ class HotBlob(Tracker):
             around the prediction; the component overlapping the prediction best is taken.
         min_overlap: IoU a local component must reach with the prediction; otherwise the wider,
             gated search runs (and, failing it, the frame counts as lost).
+        max_size_step: largest per-frame change of the box's width or height (factor).
     """
 
     name = "hotblob"
@@ -83,6 +84,7 @@ class HotBlob(Tracker):
         blur_px: float = 1.0,
         local_margin: float = 0.4,
         min_overlap: float = 0.3,
+        max_size_step: float = 1.1,
     ) -> None:
         super().__init__()
         if not (isinstance(threshold, int | float) or threshold in ("init", "otsu")):
@@ -100,6 +102,7 @@ class HotBlob(Tracker):
         self.blur_px = float(blur_px)
         self.local_margin = float(local_margin)
         self.min_overlap = float(min_overlap)
+        self.max_size_step = float(max_size_step)
         self._center = np.zeros(2)
         self._size = np.ones(2)
         self._velocity = np.zeros(2)
@@ -228,22 +231,31 @@ class HotBlob(Tracker):
         gx0, gy0 = boxes[group, 0].min(), boxes[group, 1].min()
         gx1 = (boxes[group, 0] + boxes[group, 2]).max()
         gy1 = (boxes[group, 1] + boxes[group, 3]).max()
+        # an edge on the window border (not the image border) means the blob runs on into the
+        # background there: that side's extent is unknown, so the predicted edge stands
+        cut = [
+            gx0 <= x0 and x0 > 0,
+            gy0 <= y0 and y0 > 0,
+            gx1 >= x1 and x1 < width,
+            gy1 >= y1 and y1 < height,
+        ]
+        gx0 = pb[0] if cut[0] else gx0
+        gy0 = pb[1] if cut[1] else gy0
+        gx1 = pb[0] + pb[2] if cut[2] else gx1
+        gy1 = pb[1] + pb[3] if cut[3] else gy1
         new_c = np.array([(gx0 + gx1) / 2, (gy0 + gy1) / 2])
         new_s = np.array([gx1 - gx0, gy1 - gy0])
-        # a blob spanning the whole window is target + background: keep the size and follow the
-        # centroid of the warm pixels inside the predicted box along that axis
-        spans = new_s >= np.array([x1 - x0, y1 - y0]) - 1
+        # cut on both sides of an axis: follow the warm pixels' centroid inside the prediction
+        spans = np.array([cut[0] and cut[2], cut[1] and cut[3]])
         if spans.any():
             px0, py0 = int(max(pb[0] - x0, 0)), int(max(pb[1] - y0, 0))
             px1, py1 = int(max(pb[0] + pb[2] - x0, px0 + 1)), int(max(pb[1] + pb[3] - y0, py0 + 1))
             ys, xs = np.nonzero(binary[py0:py1, px0:px1])
-            centroid = (
-                np.array([xs.mean() + px0 + x0 + 0.5, ys.mean() + py0 + y0 + 0.5])
-                if len(xs)
-                else pred_c
-            )
-            new_s = np.where(spans, self._size, new_s)
-            new_c = np.where(spans, centroid, new_c)
+            if len(xs):
+                centroid = np.array([xs.mean() + px0 + x0 + 0.5, ys.mean() + py0 + y0 + 0.5])
+                new_c = np.where(spans, centroid, new_c)
+        # a person's size changes slowly: at most max_size_step per frame on each axis
+        new_s = np.clip(new_s, self._size / self.max_size_step, self._size * self.max_size_step)
         box = self._accept(new_c, new_s, width, height)
         return box, 0.3 + 0.7 * float(iou[best])
 

@@ -39,32 +39,37 @@ def track_sequence(
     seq: TrackSequence,
     on_frame: Callable[[int], None] | None = None,
 ) -> SequenceResult:
-    """Track ``seq`` from its frame-0 ground truth; returns boxes, scores, times, range, bearing.
+    """Track ``seq`` from its first ground-truth box; returns boxes, scores, times, range, bearing.
+
+    The tracker starts on frame 0 in every benchmark. A sequence that opens with the target
+    hidden starts on its first frame with a box; the frames before it repeat that box with
+    score 0 and time 0 (nothing was tracked there), so result files always have one finite line
+    per frame.
 
     Raises:
-        ValueError: the sequence has no ground-truth box in frame 0.
+        ValueError: the sequence has no ground-truth box at all.
     """
     n = len(seq)
-    init = np.asarray(seq.gt_xywh[0], dtype=np.float64)
-    if not np.all(np.isfinite(init)):
-        raise ValueError(f"{seq.path or seq.name}: frame 0 has no ground-truth box to start from")
+    visible = np.flatnonzero(np.all(np.isfinite(seq.gt_xywh), axis=1))
+    if not len(visible):
+        raise ValueError(f"{seq.path or seq.name}: no frame has a ground-truth box to start from")
+    k = int(visible[0])
+    init = np.asarray(seq.gt_xywh[k], dtype=np.float64)
     wanted = tuple(m for m in (*tracker.modalities, "depth") if seq.has(m))
-    boxes = np.empty((n, 4))
-    score = np.empty(n)
-    time_s = np.empty(n)
+    boxes = np.tile(init, (n, 1))
+    score = np.zeros(n)
+    time_s = np.zeros(n)
     range_m = np.full(n, np.nan)
     bearing = np.full(n, np.nan)
-    for i in range(n):
+    if on_frame is not None and k:
+        on_frame(k)
+    for i in range(k, n):
         frame = seq.frame(i, wanted)
         t0 = time.perf_counter()
-        res = tracker.initialize(frame, init, seq.meta) if i == 0 else tracker.track(frame)
+        res = tracker.initialize(frame, init, seq.meta) if i == k else tracker.track(frame)
         time_s[i] = time.perf_counter() - t0
-        boxes[i], score[i], range_m[i], bearing[i] = (
-            res.box_xywh,
-            res.score,
-            res.range_m,
-            res.bearing_rad,
-        )
+        boxes[i], score[i] = res.box_xywh, res.score
+        range_m[i], bearing[i] = res.range_m, res.bearing_rad
         if on_frame is not None:
             on_frame(1)
     return SequenceResult(boxes, score, time_s, range_m, bearing)
