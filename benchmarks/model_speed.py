@@ -7,8 +7,8 @@ and the median per-call time is reported (robust to other jobs sharing the CPU).
 ``torch.utils.flop_counter`` on the same call (multiply-add = 2 FLOPs; elementwise ops not counted).
 
     .venv/bin/python benchmarks/model_speed.py                     # stark_s50, tird_r50, tird_fast
-    .venv/bin/python benchmarks/model_speed.py --configs configs/models/tird_fast.yaml --set \
-        model.backbone.name=mobilenet_v3_small
+    .venv/bin/python benchmarks/model_speed.py --configs configs/models/tird_fast.yaml \
+        configs/models/tird_fast.yaml@model.backbone.name=mobilenet_v3_large   # variants: @k=v
 """
 
 from __future__ import annotations
@@ -43,12 +43,14 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     nets = {}
-    for path in args.configs:
-        cfg = loader.load_config(ROOT / path if not Path(path).is_absolute() else path, args.set)
+    for spec in args.configs:
+        path, *extra = spec.split("@")
+        cfg = loader.load_config(ROOT / path, [*args.set, *extra])
         net = build_model(cfg.model).eval()
         with torch.no_grad():
             cache = net.encode_template(_inputs(net, net.template_size))
-        nets[cfg.model.name] = (net, cache, _inputs(net, net.search_size))
+        label = cfg.model.name + "".join(f" ({e.split('=', 1)[1]})" for e in extra)
+        nets[label] = (net, cache, _inputs(net, net.search_size))
     times: dict[str, list[float]] = {name: [] for name in nets}
     with torch.no_grad():
         for net, cache, search in nets.values():

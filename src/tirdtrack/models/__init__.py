@@ -2,8 +2,8 @@
 its builder, checkpoints, official STARK import and cross-modal weight transfer.
 
 Public entry points: ``build_model(cfg) -> TrackerNet``, ``split_backbone_params(model)``,
-``save_checkpoint`` / ``load_checkpoint`` / ``export_safetensors`` / ``load_safetensors``,
-``load_official_stark(path)``, ``transfer_weights(model, source, ...)``.
+``save_checkpoint`` / ``load_checkpoint`` / ``read_checkpoint`` / ``export_safetensors`` /
+``load_safetensors``, ``load_official_stark(path)``, ``transfer_weights(model, source, ...)``.
 """
 
 from .build import build_model, split_backbone_params
@@ -11,6 +11,7 @@ from .checkpoint import (
     export_safetensors,
     load_checkpoint,
     load_safetensors,
+    read_checkpoint,
     save_checkpoint,
 )
 from .net import TemplateCache, TrackerNet
@@ -27,6 +28,7 @@ __all__ = [
     "load_official_stark",
     "load_safetensors",
     "official_stark_config",
+    "read_checkpoint",
     "save_checkpoint",
     "split_backbone_params",
     "to_official_state_dict",
