@@ -136,27 +136,36 @@ class ThermalSensor:
 
 
 class AgcState:
-    """The camera's 8-bit video: linear AGC between robust percentiles, smoothed over time.
+    """The camera's 8-bit video: plateau histogram equalisation, smoothed over time.
 
-    Real cores adapt their gain over a few frames instead of jumping (a person entering the view
-    would otherwise flash the whole image); ``alpha`` is the per-frame adaptation rate.
+    Thermal cores (FLIR's "plateau equalisation", HIKMICRO's AGC) map counts through a clipped
+    histogram's cumulative distribution mixed with a linear ramp, so that a few hot objects do not
+    squeeze the rest of the scene into a few grey levels. The mapping adapts over frames instead
+    of jumping (a person entering the view would otherwise flash the whole image); ``alpha`` is
+    the per-frame adaptation rate, ``linear_mix`` the share of the linear ramp.
     """
 
-    def __init__(self, low_pct: float = 1.0, high_pct: float = 99.5, alpha: float = 0.2) -> None:
-        self.low_pct, self.high_pct, self.alpha = low_pct, high_pct, alpha
-        self._lo: float | None = None
-        self._hi: float | None = None
+    def __init__(
+        self, alpha: float = 0.2, plateau: float = 0.02, linear_mix: float = 0.3, bins: int = 256
+    ) -> None:
+        self.alpha, self.plateau, self.linear_mix, self.bins = alpha, plateau, linear_mix, bins
+        self._edges: np.ndarray | None = None
+        self._lut: np.ndarray | None = None
 
     def __call__(self, counts: np.ndarray) -> np.ndarray:
         """``(H, W)`` uint16 counts → ``(H, W)`` uint8 AGC frame."""
         sample = counts[::2, ::2].astype(np.float32)
-        lo, hi = np.percentile(sample, (self.low_pct, self.high_pct))
-        hi = max(hi, lo + 50.0)  # at least 0.5 K of span: a uniform scene must not blow up noise
-        if self._lo is None:
-            self._lo, self._hi = float(lo), float(hi)
+        lo, hi = np.percentile(sample, (0.2, 99.8))
+        hi = max(float(hi), float(lo) + 50.0)  # ≥ 0.5 K span: a uniform scene must not blow up
+        edges = np.linspace(lo, hi, self.bins + 1)
+        hist, _ = np.histogram(sample, edges)
+        hist = np.minimum(hist, self.plateau * sample.size)
+        cdf = np.concatenate([[0.0], np.cumsum(hist)]) / max(hist.sum(), 1)
+        lut = 255.0 * ((1 - self.linear_mix) * cdf + self.linear_mix * np.linspace(0, 1, len(cdf)))
+        if self._edges is None:
+            self._edges, self._lut = edges, lut
         else:
-            self._lo += self.alpha * (float(lo) - self._lo)
-            self._hi += self.alpha * (float(hi) - self._hi)
-        scale = 255.0 / (self._hi - self._lo)
-        out = (counts.astype(np.float32) - np.float32(self._lo)) * np.float32(scale)
-        return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+            self._edges = self._edges + self.alpha * (edges - self._edges)
+            self._lut = self._lut + self.alpha * (lut - self._lut)
+        out = np.interp(counts.astype(np.float32), self._edges, self._lut)
+        return np.rint(out).astype(np.uint8)
