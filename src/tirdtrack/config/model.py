@@ -166,7 +166,7 @@ def _from_dict(cls: type, data: Mapping[str, Any], where: str) -> Any:
     kwargs: dict[str, Any] = {}
     for name, value in data.items():
         hint = hints[name]
-        if dataclasses.is_dataclass(hint):
+        if isinstance(hint, type) and dataclasses.is_dataclass(hint):
             kwargs[name] = _from_dict(hint, value, f"{where}.{name}")
         elif typing.get_origin(hint) is tuple:
             kwargs[name] = tuple(value)
