@@ -164,3 +164,11 @@ def test_bad_files_are_named(tmp_path: Path) -> None:
     torch.save({"net": {"query_embed.weight": torch.ones(1, 256)}}, partial)
     with pytest.raises(ValueError, match="missing"):
         load_official_stark(partial)
+
+
+@pytest.mark.slow
+def test_st101_variant_counts() -> None:
+    # stark.md §4.2: ST101 = ST50 with 23 layer3 blocks, 721 entries, 47,167,299 parameters.
+    model = build_model(official_stark_config(True, depth=101))
+    assert len(model.state_dict()) == 721
+    assert sum(p.numel() for p in model.parameters()) == 47_167_299

@@ -1,4 +1,4 @@
-"""Official STARK-S50 / STARK-ST50 checkpoints: restricted loading and the name map.
+"""Official STARK-S50 / ST50 / ST101 checkpoints: restricted loading and the name map.
 
 An official ``*.pth.tar`` (stark.md §4.1) is a ``torch.save`` pickle of a dict whose ``net`` is the
 model state dict and whose ``settings`` / ``stats`` are pickled objects of the official code
@@ -28,7 +28,7 @@ from typing import Any
 
 import torch
 
-from tirdtrack.config.model import HeadConfig, ModelConfig
+from tirdtrack.config.model import BackboneConfig, HeadConfig, ModelConfig
 
 from .build import build_model
 from .net import TrackerNet
@@ -71,14 +71,18 @@ def to_official_name(name: str) -> str:
     raise ValueError(f"tensor {name!r} has no official STARK counterpart")
 
 
-def official_stark_config(spatio_temporal: bool = False) -> ModelConfig:
-    """The official STARK-S50 (or, with ``spatio_temporal``, ST50) architecture as a ModelConfig.
+def official_stark_config(spatio_temporal: bool = False, depth: int = 50) -> ModelConfig:
+    """The official STARK-S50 / ST50 (``spatio_temporal``) / ST101 (``depth=101``) architecture.
 
-    Equal to ``configs/models/stark_s50.yaml`` / ``stark_st50.yaml``.
+    Equal to ``configs/models/stark_s50.yaml`` / ``stark_st50.yaml`` for depth 50.
     """
+    if depth not in (50, 101):
+        raise ValueError(f"official STARK uses ResNet-50 or ResNet-101, got depth {depth}")
+    backbone = BackboneConfig(name=f"resnet{depth}")
     if not spatio_temporal:
-        return ModelConfig(name="stark_s50")
-    return ModelConfig(name="stark_st50", num_templates=2, head=HeadConfig(score_head=True))
+        return ModelConfig(name=f"stark_s{depth}", backbone=backbone)
+    return ModelConfig(name=f"stark_st{depth}", num_templates=2, backbone=backbone,
+                       head=HeadConfig(score_head=True))
 
 
 class _Inert:
@@ -187,16 +191,18 @@ def read_official_checkpoint(path: str | Path) -> dict[str, torch.Tensor]:
 
 
 def load_official_stark(path: str | Path) -> TrackerNet:
-    """Build our STARK-S50 / ST50 and fill every tensor from an official checkpoint.
+    """Build our STARK-S50 / ST50 / ST101 and fill every tensor from an official checkpoint.
 
-    The variant is ST50 when the file has ``cls_head`` tensors, else S50. Every official tensor
-    must map to exactly one of ours with the same shape and every one of ours must be filled;
-    anything else raises ``ValueError`` naming the file and the tensor. Returns the model in eval
-    mode; its config is ``official_stark_config(model.has_score_head)``.
+    The variant is ST when the file has ``cls_head`` tensors, else S; the backbone is ResNet-101
+    when ``layer3`` has more than 6 blocks (ST101, stark.md §4.2), else ResNet-50. Every official
+    tensor must map to exactly one of ours with the same shape and every one of ours must be
+    filled; anything else raises ``ValueError`` naming the file and the tensor. Returns the model
+    in eval mode; its config is ``official_stark_config(model.has_score_head, depth)``.
     """
     net = read_official_checkpoint(path)
     spatio_temporal = any(k.startswith("cls_head.") for k in net)
-    model = build_model(official_stark_config(spatio_temporal))
+    depth = 101 if "backbone.0.body.layer3.6.conv1.weight" in net else 50
+    model = build_model(official_stark_config(spatio_temporal, depth))
     ours = model.state_dict()
     mapped: dict[str, torch.Tensor] = {}
     for key, value in net.items():
@@ -206,7 +212,7 @@ def load_official_stark(path: str | Path) -> TrackerNet:
             raise ValueError(f"{path}: {exc}") from None
         if name not in ours:
             raise ValueError(f"{path}: official tensor {key!r} maps to {name!r}, which the "
-                             f"STARK-{'ST' if spatio_temporal else 'S'}50 model lacks")
+                             f"STARK-{'ST' if spatio_temporal else 'S'}{depth} model lacks")
         if tuple(ours[name].shape) != tuple(value.shape):
             raise ValueError(f"{path}: tensor {key!r} has shape {tuple(value.shape)}, expected "
                              f"{tuple(ours[name].shape)} for {name!r}")
