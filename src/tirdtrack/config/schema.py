@@ -39,15 +39,21 @@ class DatasetSpec:
         weight: sampling ratio against the other datasets of the same list (STARK uses 1:1:1:1).
         sim_suite: when set (``"train"`` or ``"val"``) and ``path`` holds no dataset yet, the
             simulator generates that suite into ``path`` first (a cache folder).
-        sim_sequences: number of sequences to simulate (0 = the suite's default).
+        sim_sequences: number of sequences to simulate (every scenario appears equally often
+            in each block of nine).
+        sim_frames: frames per simulated sequence (25 fps).
         sim_seed: simulator seed, so the cache is reproducible.
+        sim_rgb: also render visible images under this lighting (``lit``, ``dim``, ``dark``,
+            ``backlit``); needed by RGB and RGB-D models.
     """
 
     path: str = ""
     weight: float = 1.0
     sim_suite: str | None = None
-    sim_sequences: int = 0
+    sim_sequences: int = 18
+    sim_frames: int = 250
     sim_seed: int = 0
+    sim_rgb: str | None = None
 
     def __post_init__(self) -> None:
         if not self.path:

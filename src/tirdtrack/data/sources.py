@@ -9,13 +9,14 @@ filled by the simulator the first time it is needed.
 from __future__ import annotations
 
 import logging
+import shutil
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from tirdtrack.config.schema import DatasetSpec
 from tirdtrack.core.sequence import Sequence
 
-__all__ = ["SimGenerator", "load_datasets", "open_dataset"]
+__all__ = ["SimGenerator", "load_datasets", "open_dataset", "simulate_cache"]
 
 log = logging.getLogger(__name__)
 
@@ -50,7 +51,11 @@ def open_dataset(
         if generator is None:
             generator = _default_sim_generator()
         log.info("simulating the %r suite into %s (first use of this cache)", spec.sim_suite, path)
-        path.mkdir(parents=True, exist_ok=True)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if path.is_dir() and any(path.iterdir()):
+            raise FileNotFoundError(
+                f"{path}: not empty but has no list.txt; remove it to let the simulator refill it"
+            )
         generator(spec, path)
         if not _has_dataset(path):
             raise FileNotFoundError(f"{path}: the simulator wrote no list.txt")
@@ -100,8 +105,44 @@ def load_datasets(
     return datasets, weights
 
 
+def simulate_cache(spec: DatasetSpec, out_dir: Path) -> None:
+    """Fill ``out_dir`` with the simulator suite ``spec`` names, with a progress bar.
+
+    Sequences are written into ``<out_dir>.partial`` and the folder is renamed into place when
+    the suite is complete, so an interrupted run never leaves a half cache that looks whole (a
+    stale ``.partial`` folder is discarded and regenerated).
+    """
+    from tqdm import tqdm
+
+    from tirdtrack.io.dataset import write_dataset_list
+    from tirdtrack.sim.scenarios import suite_plan
+    from tirdtrack.sim.writer import simulate_sequence
+
+    if spec.sim_suite is None:
+        raise ValueError(f"dataset {spec.path}: no sim_suite to simulate")
+    out_dir = Path(out_dir)
+    partial = out_dir.with_name(out_dir.name + ".partial")
+    if partial.exists():
+        shutil.rmtree(partial)
+    partial.mkdir(parents=True)
+    plan = suite_plan(spec.sim_suite, spec.sim_seed, spec.sim_sequences)
+    names = []
+    for name, scenario, seq_seed in tqdm(plan, desc=f"simulate {spec.sim_suite}", unit="seq"):
+        simulate_sequence(
+            partial / name,
+            scenario,
+            seq_seed,
+            spec.sim_frames,
+            rgb=spec.sim_rgb,
+            name=name,
+            extra_tags=(spec.sim_suite,),
+        )
+        names.append(name)
+    write_dataset_list(partial, names)
+    if out_dir.exists():
+        out_dir.rmdir()  # empty: open_dataset only simulates when no list.txt is there
+    partial.rename(out_dir)
+
+
 def _default_sim_generator() -> SimGenerator:
-    raise FileNotFoundError(
-        "a sim_suite dataset cache is missing and this build has no simulator suite generator; "
-        "run `tirdtrack simulate` into the folder first"
-    )
+    return simulate_cache

@@ -110,9 +110,7 @@ def synthetic_sequence(
     return Sequence(meta, gt, {m: loaders[m] for m in modalities}, path=f"<synthetic {name}>")
 
 
-def synthetic_dataset(
-    n_sequences: int = 4, seed: int = 0, **kwargs: object
-) -> list[Sequence]:
+def synthetic_dataset(n_sequences: int = 4, seed: int = 0, **kwargs: object) -> list[Sequence]:
     """``n_sequences`` synthetic sequences with seeds ``seed, seed + 1, …``."""
     return [
         synthetic_sequence(f"synth{seed + k:03d}", seed=seed + k, **kwargs)  # type: ignore[arg-type]
