@@ -1,13 +1,21 @@
 """A tiny thermal world for tracker tests: one warm walker on a noisy, cooler room with a static
 warm distractor, a LiDAR-like sparse depth image, and absent frames when the walker leaves.
 
-A plain module (not conftest) so test files can import it: ``from blobworld import ...``.
+Also the tiny tracker-network config the tests build untrained models from. A plain module (not
+conftest) so test files can import it: ``from blobworld import ...``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from tirdtrack.config.model import (
+    BackboneConfig,
+    HeadConfig,
+    InputEncoding,
+    ModelConfig,
+    TransformerConfig,
+)
 from tirdtrack.core.camera import PinholeCamera
 from tirdtrack.core.sequence import Sequence, SequenceMeta, TirEncoding
 
@@ -52,3 +60,19 @@ def blob_sequence(n: int = 30, seed: int = 0, gone: tuple[int, int] | None = Non
     """The world as an in-memory :class:`Sequence`."""
     gt, tir, depth = blob_world(n, seed, gone)
     return Sequence(blob_meta("blob", n), gt, {"tir": tir.__getitem__, "depth": depth.__getitem__})
+
+
+def tiny_config(**kw: object) -> ModelConfig:
+    args: dict[str, object] = {
+        "name": "tiny_tird",
+        "modalities": ("tir", "depth"),
+        "num_templates": 2,
+        "template_size": 32,
+        "search_size": 64,
+        "backbone": BackboneConfig("resnet18", ("all",), True),
+        "transformer": TransformerConfig(32, 2, 1, 1, 64, 0.0),
+        "head": HeadConfig(channels=16, score_head=True),
+        "encoding": InputEncoding(tir_min=6500.0, tir_max=8500.0, depth_max_m=8.0),
+    }
+    args.update(kw)
+    return ModelConfig(**args)  # type: ignore[arg-type]

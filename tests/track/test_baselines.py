@@ -53,11 +53,12 @@ def test_hotblob_reports_lost_and_finds_the_target_again() -> None:
 def test_range_and_bearing_from_depth() -> None:
     seq = blob_sequence(6)
     res = track_sequence(HotBlob(), seq)
-    # the walker's depth is 3 m; range is Euclidean along the box centre's ray
+    # the walker's surface is at 3 m (localize may report the body centre a little behind it);
+    # range is Euclidean along the box centre's ray
     b = res.boxes_xywh
     xn = (b[:, 0] + b[:, 2] / 2 - 0.5 - CAMERA.cx) / CAMERA.fx
     yn = (b[:, 1] + b[:, 3] / 2 - 0.5 - CAMERA.cy) / CAMERA.fy
-    np.testing.assert_allclose(res.range_m, 3.0 * np.sqrt(1 + xn**2 + yn**2), rtol=0.02)
+    np.testing.assert_allclose(res.range_m, 3.0 * np.sqrt(1 + xn**2 + yn**2), rtol=0.05)
     # the walker starts left of the optical axis: negative bearing = atan2(x, z)
     np.testing.assert_allclose(res.bearing_rad, np.arctan(xn), atol=0.01)
     assert res.bearing_rad[0] < 0

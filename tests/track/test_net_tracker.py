@@ -8,14 +8,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import torch
-from blobworld import H, W, blob_sequence
+from blobworld import H, W, blob_sequence, tiny_config
 
 from tirdtrack.config.model import (
-    BackboneConfig,
-    HeadConfig,
     InputEncoding,
-    ModelConfig,
-    TransformerConfig,
 )
 from tirdtrack.core.boxes import xywh_to_cxcywh
 from tirdtrack.core.crop import box_to_crop, crop_params
@@ -25,22 +21,6 @@ from tirdtrack.track.registry import TrackerSpec, build_tracker
 from tirdtrack.track.runner import track_sequence
 
 torch.set_num_threads(1)
-
-
-def tiny_config(**kw: object) -> ModelConfig:
-    args: dict[str, object] = {
-        "name": "tiny_tird",
-        "modalities": ("tir", "depth"),
-        "num_templates": 2,
-        "template_size": 32,
-        "search_size": 64,
-        "backbone": BackboneConfig("resnet18", ("all",), True),
-        "transformer": TransformerConfig(32, 2, 1, 1, 64, 0.0),
-        "head": HeadConfig(channels=16, score_head=True),
-        "encoding": InputEncoding(tir_min=6500.0, tir_max=8500.0, depth_max_m=8.0),
-    }
-    args.update(kw)
-    return ModelConfig(**args)  # type: ignore[arg-type]
 
 
 class OracleNet(torch.nn.Module):

@@ -78,3 +78,56 @@ def test_sequence_opening_with_target_hidden_starts_at_first_box(tmp_path: Path)
     seq.gt_xywh[:] = np.nan
     with pytest.raises(ValueError, match="no frame has a ground-truth box"):
         run_dataset(TrackerSpec("identity"), [seq], tmp_path / "r2", progress=False)
+
+
+@pytest.fixture(scope="module")
+def sim_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Two short sequences from the project's simulator (engineer "sim")."""
+    from tirdtrack.sim.writer import simulate_suite
+
+    root = tmp_path_factory.mktemp("sim") / "test"
+    simulate_suite(root, "test", 1, 2, 12)
+    return root
+
+
+@pytest.mark.slow
+def test_baselines_on_simulated_dataset_through_track_and_eval(
+    sim_dataset: Path, tmp_path: Path
+) -> None:
+    from tirdtrack.cli.main import main
+
+    for name in ("identity", "hotblob"):
+        args = ["track", "--tracker", name, "--dataset", str(sim_dataset)]
+        assert main([*args, "--out", str(tmp_path / name), "--no-progress"]) == 0
+    report = tmp_path / "report"
+    args = ["eval", str(tmp_path / "identity"), str(tmp_path / "hotblob")]
+    assert main([*args, "--dataset", str(sim_dataset), "--out", str(report)]) == 0
+    rows = {r.split(",")[0]: r.split(",") for r in (report / "table.csv").read_text().splitlines()}
+    assert 0.0 <= float(rows["hotblob"][1]) <= 1.0 and 0.0 <= float(rows["identity"][1]) <= 1.0
+    seqs = read_dataset(sim_dataset)
+    for s in seqs:
+        res = read_results(tmp_path / "hotblob", s.name, n_frames=len(s))
+        assert np.isfinite(res.range_m).mean() > 0.5  # LiDAR depth supports most frames
+
+
+@pytest.mark.slow
+def test_untrained_tiny_model_on_simulated_sequence(sim_dataset: Path) -> None:
+    import torch
+    from blobworld import tiny_config
+
+    from tirdtrack.models import build_model
+    from tirdtrack.track.net_tracker import NetTracker
+    from tirdtrack.track.runner import track_sequence
+
+    torch.manual_seed(0)
+    cfg = tiny_config()
+    seq = read_dataset(sim_dataset)[0]
+    tracker = NetTracker(build_model(cfg), cfg.encoding, "cpu", lost_threshold=0.0)
+    res = track_sequence(tracker, seq)
+    b = res.boxes_xywh
+    W, H = seq.meta.width, seq.meta.height
+    assert np.all(np.isfinite(b)) and np.all(b[:, 2:] > 0)
+    assert (
+        np.all(b[:, :2] >= 0) and np.all(b[:, 0] + b[:, 2] <= W) and np.all(b[:, 1] + b[:, 3] <= H)
+    )
+    assert np.all(np.isfinite(res.confidence))
