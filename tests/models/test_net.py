@@ -123,3 +123,14 @@ def test_split_backbone_params_partitions_trainable() -> None:
     assert id(net.streams["tir"].adapter.conv1.weight) in {id(p) for p in rest}
     # ResNet layer1 / conv1 stay frozen (STARK): in neither group.
     assert not net.streams["tir"].backbone.body.layer1[0].conv1.weight.requires_grad
+
+
+@pytest.mark.gpu
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
+def test_cuda_matches_cpu() -> None:
+    net = build_model(tiny_config("tird_fast")).eval()
+    z, x = inputs(net, 32), inputs(net, 64)
+    with torch.no_grad():
+        cpu = net(z, x)
+        gpu = net.cuda()({m: t.cuda() for m, t in z.items()}, {m: t.cuda() for m, t in x.items()})
+    torch.testing.assert_close(gpu["boxes"].cpu(), cpu["boxes"], atol=1e-4, rtol=1e-4)
