@@ -9,7 +9,7 @@ Prints Markdown tables:
 3. one simulated full sweep against the real VLP-16 capture in ../shared/data/vlp16 (points per
    sweep, ring elevations, firing-time pattern), decoded with ``tirdtrack.io.pcap``.
 
-Usage: ``.venv/bin/python benchmarks/sim_realism.py [--shared ../shared/data]``
+Usage: ``.venv/bin/python benchmarks/sim_realism.py [--shared ../shared/data] [--figures docs/img]``
 """
 
 from __future__ import annotations
@@ -133,12 +133,47 @@ def sweep_vs_real(shared: Path) -> None:
     )
 
 
+def figures(out: Path) -> None:
+    """``sim_scenarios.png`` (AGC video + box per scenario) and ``sim_rgb.png`` (lighting)."""
+    import cv2
+
+    out.mkdir(parents=True, exist_ok=True)
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    tiles = []
+    for name in SCENARIOS:
+        sim = Simulator(build_scenario(name, 3, 2.0), Rig(), seed=3)
+        f = list(sim.frames(30))[-1]
+        img = cv2.cvtColor(f.agc, cv2.COLOR_GRAY2BGR)
+        if np.all(np.isfinite(f.box_xywh)):
+            x, y, w, h = f.box_xywh.astype(int)
+            cv2.rectangle(img, (x, y), (x + w - 1, y + h - 1), (0, 220, 0), 1)
+        cv2.putText(img, name, (4, 12), font, 0.4, (0, 220, 255), 1)
+        tiles.append(img)
+    sheet = np.vstack([np.hstack(tiles[i : i + 3]) for i in range(0, 9, 3)])
+    cv2.imwrite(str(out / "sim_scenarios.png"), sheet)
+    spec = build_scenario("walk", 3, 2.0)
+    row = []
+    for level in ("lit", "dim", "dark", "backlit"):
+        f = Simulator(spec, Rig(), seed=3, rgb_lighting=level).frame(10)
+        img = cv2.cvtColor(f.rgb, cv2.COLOR_RGB2BGR)
+        cv2.putText(img, level, (4, 12), font, 0.4, (0, 220, 255), 1)
+        row.append(img)
+    t = cv2.cvtColor(f.agc, cv2.COLOR_GRAY2BGR)
+    cv2.putText(t, "thermal", (4, 12), font, 0.4, (0, 220, 255), 1)
+    cv2.imwrite(str(out / "sim_rgb.png"), np.hstack([*row, t]))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
         "--shared", type=Path, default=Path(__file__).resolve().parents[2] / "shared" / "data"
     )
+    ap.add_argument(
+        "--figures", type=Path, metavar="DIR", help="also write sim_scenarios.png, sim_rgb.png"
+    )
     args = ap.parse_args()
+    if args.figures:
+        figures(args.figures)
     fill_and_spacing()
     person_points()
     sweep_vs_real(args.shared)

@@ -422,11 +422,12 @@ def _occlusion(rng: np.random.Generator, duration: float) -> ScenarioSpec:
     wood = Material("desk", amb, 0.9, 0.5, 0.1, 0.0, (0.55, 0.4, 0.25))
     metal = Material("cabinet", amb - 0.5, 0.85, 0.7, 0.1, 0.0, (0.45, 0.47, 0.5))
     # A tall cabinet on the line of sight (brief full occlusion) and a desk (legs hidden).
-    xc = depth * float(rng.uniform(0.45, 0.6))
+    # Near the path and narrow, so full occlusion is brief (about a second at walking speed).
+    xc = depth * float(rng.uniform(0.65, 0.8))
     yc = float(rng.uniform(-0.4, 0.4)) * xc * np.tan(_HALF_FOV)
-    wc = float(rng.uniform(0.7, 1.1))
+    wc = float(rng.uniform(0.45, 0.7))
     plan.extra.append(
-        (AABB((xc, yc - wc / 2, 0.0), (xc + 0.5, yc + wc / 2, float(rng.uniform(1.9, 2.2)))), metal)
+        (AABB((xc, yc - wc / 2, 0.0), (xc + 0.4, yc + wc / 2, float(rng.uniform(1.9, 2.2)))), metal)
     )
     xd = depth - float(rng.uniform(0.9, 1.4))
     yd = -yc + float(rng.uniform(-0.3, 0.3))
