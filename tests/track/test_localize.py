@@ -50,10 +50,12 @@ def test_person_in_front_of_wall_dominated_by_background() -> None:
     # Background fills more pixels than the person here: the median is the wall.
     inside = d[40:160, 100:140]
     assert np.median(inside[inside > 0]) == 9.0
-    loc = localize(np.array(box, float), d, cam.K)
+    loc = localize(np.array(box, float), d, cam.K, body_half_depth_m=0.0)
     assert loc.depth_m == pytest.approx(4.0)
     # Box centre u = 120 - 0.5 = 119.5 → x = (119.5 - 127.5) / 274.5 * 4 (left of axis: negative).
     assert loc.xyz_cam[0] == pytest.approx(-8 / 274.5 * 4.0)
+    # Default: the body centre, 0.10 m behind the visible surface.
+    assert localize(np.array(box, float), d, cam.K).depth_m == pytest.approx(4.1)
     assert loc.bearing_rad < 0
     assert loc.range_m == pytest.approx(float(np.linalg.norm(loc.xyz_cam)))
 
@@ -63,7 +65,7 @@ def test_stray_near_return_is_ignored() -> None:
     box = (100, 40, 40, 120)
     d = _scene(6.0, 15.0, cam, box)
     d[100, 120] = 1.5  # one rain drop / dust return at the box centre
-    assert localize(np.array(box, float), d, cam.K).depth_m == pytest.approx(6.0)
+    assert localize(np.array(box, float), d, cam.K).depth_m == pytest.approx(6.1)
 
 
 def test_empty_box_and_nan_box_are_invalid() -> None:

@@ -10,8 +10,12 @@ behind a walking person it is often *most* of the LiDAR returns, so the median d
    10 m), smooth with ``[1, 2, 1]``;
 3. among local maxima whose weight is at least ``min_mode_fraction`` of the largest one and which
    hold at least ``min_support`` points, take the nearest;
-4. the depth is the weighted median of the points within ±6 % of that mode; ``n_support`` counts
-   them.
+4. the surface depth is the weighted median of the points within ±6 % of that mode; ``n_support``
+   counts them;
+5. the body centre lies behind the visible surface: the depth is increased by
+   ``body_half_depth_m`` (default 0.10 m, about half a torso's front-to-back depth), since trackers,
+   KITTI labels and the simulator's ``target_xyz_cam`` all refer to the body centre. Pass 0 for
+   the distance to the surface (e.g. for collision checks).
 
 The 3D point is the box centre's ray at that depth. Conventions: camera frame x right, y down,
 z forward; ``range_m = ‖xyz_cam‖`` (Euclidean); ``bearing_rad = atan2(x, z)``, **positive to the
@@ -39,7 +43,8 @@ class Localization:
 
     ``range_m``: Euclidean distance from the camera centre (m). ``bearing_rad``: ``atan2(x, z)``,
     positive right. ``xyz_cam``: ``(3,)`` float64 camera-frame point (m). ``depth_m``: its z.
-    ``n_support``: depth samples that agree with the chosen mode.
+    ``n_support``: depth samples that agree with the chosen mode. All refer to the body centre
+    (surface + ``body_half_depth_m``).
     """
 
     range_m: float
@@ -70,6 +75,7 @@ def localize(
     *,
     min_mode_fraction: float = 0.3,
     min_support: int = 3,
+    body_half_depth_m: float = 0.10,
 ) -> Localization:
     """Range, bearing and 3D position of the target in ``box_xywh``.
 
@@ -80,6 +86,7 @@ def localize(
             the box centre ray).
         min_mode_fraction: a nearer mode must carry this fraction of the strongest mode's weight.
         min_support: and at least this many samples (rejects stray returns in front of the target).
+        body_half_depth_m: added to the surface depth to reach the body centre (step 5).
 
     Returns:
         :class:`Localization`.
@@ -127,7 +134,7 @@ def localize(
     sup = np.abs(d - mode_d) <= _SUPPORT_REL * mode_d
     if not sup.any():
         return _nan_localization()
-    z = _weighted_median(d[sup], wts[sup])
+    z = _weighted_median(d[sup], wts[sup]) + body_half_depth_m
     # Ray through the box centre (OpenCV pixel coordinates: centre of pixel i is u = i).
     u, v = cx_box - 0.5, cy_box - 0.5
     if isinstance(K, PinholeCamera):
