@@ -41,10 +41,15 @@ def main() -> None:
     print("|---|---|---|---|---|")
     for name, seed in (("crossing", 1), ("walk", 4), ("occlusion", 2), ("ego_motion", 3)):
         spec = build_scenario(name, seed, n / 25 + 1)
-        for rig_name, rig in (("", Rig()), (" (no parallax filter)", Rig(parallax_filter=False))):
+        variants = (
+            ("", Rig(), False),
+            (" + AGC video", Rig(), True),
+            (" without parallax filter", Rig(parallax_filter=False), False),
+        )
+        for rig_name, rig, agc in variants:
             if rig_name and name != "crossing":
                 continue
-            sim = Simulator(spec, rig, seed=seed)
+            sim = Simulator(spec, rig, seed=seed, agc=agc)
             wall, cpu = _rate(lambda sim=sim: sum(1 for _ in sim.frames(n)), n)
             print(
                 f"| {name}{rig_name} | {len(spec.scene.people)} | {wall:.0f} | {cpu:.0f} | "

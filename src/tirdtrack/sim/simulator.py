@@ -130,7 +130,8 @@ class SimFrame:
 
     Attributes:
         index, t_ns: frame number and time (ns).
-        tir: ``(H, W)`` uint16 raw counts (centikelvin); ``agc``: ``(H, W)`` uint8 AGC video.
+        tir: ``(H, W)`` uint16 raw counts (centikelvin); ``agc``: ``(H, W)`` uint8 AGC video
+            (``None`` unless asked for).
         depth_m: ``(H, W)`` float32 sparse LiDAR depth (camera z, metres, 0 = no return).
         depth_true_m: ``(H, W)`` float32 dense true depth (camera z, metres, 0 = nothing).
         ids: ``(H, W)`` int32 object ids (static ids < 1000, people ``1000 + 100·k + part``).
@@ -147,7 +148,7 @@ class SimFrame:
     index: int
     t_ns: int
     tir: np.ndarray
-    agc: np.ndarray
+    agc: np.ndarray | None
     depth_m: np.ndarray
     depth_true_m: np.ndarray
     ids: np.ndarray
@@ -175,6 +176,7 @@ class Simulator:
         seed: seed of all sensor noise.
         rgb_lighting: also render a visible image under this lighting (``lit``, ``dim``,
             ``dark``, ``backlit``), or ``None``.
+        agc: also produce the 8-bit AGC video (``SimFrame.agc``; ``None`` otherwise).
     """
 
     def __init__(
@@ -183,6 +185,7 @@ class Simulator:
         rig: Rig | None = None,
         seed: int = 0,
         rgb_lighting: str | None = None,
+        agc: bool = True,
     ) -> None:
         self.spec = spec
         self.rig = rig or Rig()
@@ -207,7 +210,7 @@ class Simulator:
             H, W, np.random.default_rng([self.seed, _STREAM_FPN])
         )
         self._vig = self.rig.thermal.vignetting_gain(H, W)
-        self._agc = AgcState()
+        self._agc = AgcState() if agc else None
         self._static_cache: tuple | None = None
         self._grid_cache: RayGrid | None = None
         self._sector_cache: dict[tuple[int, int], np.ndarray] = {}
@@ -535,7 +538,7 @@ class Simulator:
             index,
             t_ns,
             tir,
-            self._agc(tir),
+            None if self._agc is None else self._agc(tir),
             depth.astype(np.float32),
             cam["depth"],
             cam["ids"],

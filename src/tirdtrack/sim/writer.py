@@ -78,7 +78,7 @@ def simulate_sequence(
         raise ValueError(f"{out}: already holds a sequence (meta.json exists); not overwriting")
     rig = rig or Rig()
     spec = build_scenario(scenario, seed, n_frames / rig.fps)
-    sim = Simulator(spec, rig, seed, rgb)
+    sim = Simulator(spec, rig, seed, rgb, agc=raw)
     H, W = rig.height, rig.width
     tir = np.empty((n_frames, H, W), np.uint16)
     depth = np.empty((n_frames, H, W), np.float32)
