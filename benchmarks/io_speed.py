@@ -1,6 +1,7 @@
 """Time the dataset format: PNG decode per frame, sequence open, write, and the contact sheet.
 
-Usage: ``python -m benchmarks.io_speed [--frames 50] [--repeats 200]``. Prints a Markdown table.
+Usage: ``python -m benchmarks.io_speed [--frames 50] [--repeats 200]``. Prints a Markdown table of
+the fastest of 5 block means per operation (the write is timed once).
 Frames are thermal-sized (256×192): uint16 raw TIR (smooth scene + sensor noise), sparse LiDAR-like
 depth (≈5 % of pixels with a return, as a projected VLP-16 scan) and completed dense depth.
 """
@@ -41,12 +42,17 @@ def make_frames(
     return tir, sparse, dense
 
 
-def _time(fn, repeats: int) -> float:
+def _time(fn, repeats: int, blocks: int = 5) -> float:
+    """ms per call: the fastest of ``blocks`` block means (robust to other jobs on a shared CPU)."""
     fn()
-    t0 = time.perf_counter()
-    for _ in range(repeats):
-        fn()
-    return (time.perf_counter() - t0) / repeats * 1e3
+    per_block = max(1, repeats // blocks)
+    best = float("inf")
+    for _ in range(blocks):
+        t0 = time.perf_counter()
+        for _ in range(per_block):
+            fn()
+        best = min(best, (time.perf_counter() - t0) / per_block)
+    return best * 1e3
 
 
 def main() -> None:
