@@ -226,3 +226,68 @@ def test_foreign_to_project_format_round_trip(shared_data: Path, tmp_path: Path)
         np.testing.assert_array_equal(back.load("rgb", i), src.load("rgb", i))
     np.testing.assert_array_equal(back.gt_xywh, src.gt_xywh[:k])
     np.testing.assert_array_equal(back.per_frame["visible_xywh"], src.per_frame["visible_xywh"][:k])
+
+
+def _fake_got10k(root: Path) -> None:
+    _write_frames(root, "{:08d}.jpg", 3)
+    (root / "groundtruth.txt").write_text(BOXES)
+    (root / "absence.label").write_text("0\n1\n0\n0\n")
+    (root / "cover.label").write_text("8\n0\n3\n8\n")
+    (root / "meta_info.ini").write_text("[METAINFO]\nanno_fps: 10Hz\nobject_class: person\n")
+
+
+def _fake_lsotb(root: Path) -> None:
+    _write_frames(root / "img", "{:04d}.jpg", 0)
+    (root / "groundtruth_rect.txt").write_text(BOXES.replace(",", "\t"))
+
+
+def _fake_rgbt234(root: Path) -> None:
+    _write_frames(root / "infrared", "{:05d}i.jpg", 3)
+    _write_frames(root / "visible", "{:05d}v.jpg", 3)
+    (root / "infrared.txt").write_text(BOXES)
+    (root / "visible.txt").write_text(BOXES)
+
+
+def _fake_depthtrack(root: Path) -> None:
+    _write_frames(root / "color", "{:08d}.jpg", 3)
+    (root / "depth").mkdir()
+    for i in range(N):
+        write_image(root / "depth" / f"{i + 1:08d}.png", np.full((H, W), 750 * i, np.uint16))
+    (root / "groundtruth.txt").write_text(BOXES)
+
+
+@pytest.mark.parametrize(
+    ("layout", "build"),
+    [
+        ("got10k", _fake_got10k),
+        ("lsotb", _fake_lsotb),
+        ("rgbt234", _fake_rgbt234),
+        ("depthtrack", _fake_depthtrack),
+    ],
+)
+def test_each_layout_converts_to_the_project_format_exactly(
+    tmp_path: Path, layout: str, build
+) -> None:
+    build(tmp_path / "src")
+    src = open_sequence(tmp_path / "src")
+    assert src.meta.provenance["layout"] == layout
+    frames = {m: [src.load(m, i) for i in range(len(src))] for m in src.modalities}
+    out = write_sequence(
+        tmp_path / "out",
+        src.meta,
+        src.gt_xywh,
+        frames.get("tir"),
+        frames.get("depth"),
+        frames.get("rgb"),
+        per_frame=src.per_frame,
+    )
+    back = open_sequence(out)
+    assert back.modalities == src.modalities and back.meta.attributes == src.meta.attributes
+    np.testing.assert_array_equal(back.gt_xywh, src.gt_xywh)
+    for m, fs in frames.items():
+        for i, f in enumerate(fs):
+            np.testing.assert_array_equal(back.load(m, i), f)
+    assert set(back.per_frame) == set(src.per_frame)
+    for k, v in src.per_frame.items():
+        assert back.per_frame[k].dtype == v.dtype
+        np.testing.assert_array_equal(back.per_frame[k], v)
