@@ -111,3 +111,19 @@ def test_inspect_bad_arguments_exit_2(
         argv[1] = str(tmp_path / "nowhere")
     assert main(argv) == EXIT_BAD_INPUT
     assert message in capsys.readouterr().err
+
+
+def test_inspect_got10k_test_split_says_ground_truth_is_first_frame_only(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from tirdtrack.io.images import write_image
+
+    root = tmp_path / "GOT-10k_Test_000001"
+    root.mkdir()
+    for i in range(3):
+        write_image(root / f"{i + 1:08d}.jpg", np.full((H, W, 3), 90, np.uint8))
+    (root / "groundtruth.txt").write_text("1,2,3,4\n")
+    assert main(["inspect", str(root)]) == EXIT_OK
+    text = capsys.readouterr().out
+    assert "[got10k]" in text and "modalities  rgb" in text
+    assert "ground truth given for the first frame only" in text
