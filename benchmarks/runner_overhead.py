@@ -67,7 +67,9 @@ def make_sequence(root: Path, n: int) -> Path:
         tir.append(img.astype(np.uint16))
         depth.append(d)
     cam = PinholeCamera(200.0, 200.0, W / 2 - 0.5, H / 2 - 0.5, W, H)
-    meta = SequenceMeta("bench", n, W, H, tir=TirEncoding(16, "raw"), camera=cam)
+    # a linear counts → °C calibration (0.005 °C per count) so celsius-encoded models run too
+    tir_enc = TirEncoding(16, "raw", 0.005, 0.0)
+    meta = SequenceMeta("bench", n, W, H, tir=tir_enc, camera=cam)
     return write_sequence(root / "bench", meta, np.array(gt, float), tir, depth)
 
 
@@ -111,6 +113,11 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=100)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--repeats", type=int, default=3, help="best of N runs (shared machines)")
+    ap.add_argument(
+        "--model-config",
+        default="configs/models/tird_fast.yaml",
+        help="also time a real (untrained) network of this model config; '' to skip",
+    )
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     with tempfile.TemporaryDirectory() as tmp:
@@ -121,17 +128,28 @@ def main() -> None:
             tracker = NetTracker(StubNet(zt, xs), enc, "cpu", update_interval=10)
             rows.append((f"net tracker, stub network, crops {label}", best(tracker, seq, args)))
         rows.append(("HotBlob (whole tracker, no network)", best(HotBlob(), seq, args)))
+        if args.model_config:
+            from tirdtrack.config import load_config
+            from tirdtrack.models import build_model
+
+            cfg = load_config(args.model_config, []).model
+            tracker = NetTracker(build_model(cfg), cfg.encoding, "cpu")
+            label = f"net tracker, {cfg.name} (untrained, real network)"
+            rows.append((label, best(tracker, seq, args)))
     print(
         f"Per-frame runner cost beyond the network, {W}×{H} TIR + sparse depth, "
         f"{args.frames} frames, torch threads {args.threads}, median ms (best of {args.repeats} "
         "runs)\n"
     )
-    print("| tracker | load frame (PNG) | crop+encode+map back+localise | write results | total |")
-    print("|---|---|---|---|---|")
+    print(
+        "| tracker | load frame (PNG) | crop+encode+map back+localise | write results | "
+        "overhead total | network |"
+    )
+    print("|---|---|---|---|---|---|")
     for label, r in rows:
         print(
             f"| {label} | {r['load']:.2f} | {r['track']:.2f} | {r['write']:.3f} | "
-            f"{r['total']:.2f} |"
+            f"{r['total']:.2f} | {r['net']:.2f} |"
         )
 
 
