@@ -16,7 +16,12 @@ import argparse
 
 import numpy as np
 
-from tirdtrack.convert.completion import beam_gap_px, complete_depth, ip_basic_fast
+from tirdtrack.convert.completion import (
+    beam_gap_px,
+    complete_depth,
+    complete_depth_guided,
+    ip_basic_fast,
+)
 
 
 def _errors(pred: np.ndarray, truth: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -32,8 +37,16 @@ def main() -> None:
     from tirdtrack.sim.simulator import Simulator
 
     methods = {
-        "IP-Basic baseline (default kernels)": ip_basic_fast,
-        "beam-aware completion (ours)": None,
+        "IP-Basic baseline (default kernels)": lambda d, g, gap: ip_basic_fast(d),
+        "beam-aware morphological (complete_depth)": lambda d, g, gap: complete_depth(
+            d, beam_gap=gap
+        ),
+        "scanline interpolation, no guide": lambda d, g, gap: complete_depth_guided(
+            d, None, beam_gap=gap
+        ),
+        "scanline interpolation, thermal guide": lambda d, g, gap: complete_depth_guided(
+            d, g, beam_gap=gap
+        ),
     }
     acc: dict[str, dict[str, list[np.ndarray]]] = {m: {"all": [], "box": []} for m in methods}
     per_scn: dict[str, dict[str, float]] = {}
@@ -55,7 +68,7 @@ def main() -> None:
                 box[int(y) : int(np.ceil(y + h)), int(x) : int(np.ceil(x + w))] = True
             box &= surf
             for m, fn in methods.items():
-                pred = fn(f.depth_m) if fn else complete_depth(f.depth_m, beam_gap=gap)
+                pred = fn(f.depth_m, f.tir, gap)
                 e = _errors(pred, truth, surf)
                 acc[m]["all"].append(e)
                 acc[m]["box"].append(_errors(pred, truth, box))
@@ -78,16 +91,18 @@ def main() -> None:
             f"| {m} | {np.mean(np.abs(a)):.3f} | {rmse[m][0]:.3f} | {np.mean(np.abs(b)):.3f} | "
             f"{rmse[m][1]:.3f} |"
         )
-    base, ours = (rmse[m] for m in methods)
-    print(
-        f"\nRMSE reduction vs the baseline: {100 * (1 - ours[0] / base[0]):.0f} % overall, "
-        f"{100 * (1 - ours[1] / base[1]):.0f} % inside the target box.\n"
-    )
-    print("| scenario | RMSE baseline (m) | RMSE ours (m) |")
-    print("|---|---:|---:|")
+    names = list(methods)
+    base = rmse[names[0]]
+    print("\nRMSE reduction vs the baseline (overall / inside the target box):")
+    for m in names[1:]:
+        gain = [100 * (1 - rmse[m][j] / base[j]) for j in (0, 1)]
+        print(f"- {m}: {gain[0]:.0f} % / {gain[1]:.0f} %")
+    short = ["IP-Basic", "morphological", "scanline", "scanline + TIR"]
+    print("\nRMSE (m) per scenario:\n")
+    print("| scenario | " + " | ".join(short) + " |")
+    print("|---|" + "---:|" * len(names))
     for name, v in per_scn.items():
-        b, o = (v[m] for m in methods)
-        print(f"| {name} | {b:.3f} | {o:.3f} |")
+        print(f"| {name} | " + " | ".join(f"{v[m]:.3f}" for m in names) + " |")
 
 
 if __name__ == "__main__":

@@ -19,7 +19,12 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import cv2
 
-from tirdtrack.convert.completion import beam_gap_px, complete_depth, ip_basic_fast
+from tirdtrack.convert.completion import (
+    beam_gap_px,
+    complete_depth,
+    complete_depth_guided,
+    ip_basic_fast,
+)
 from tirdtrack.convert.projection import points_to_depth, project_points
 
 
@@ -49,6 +54,7 @@ def main() -> None:
     pts = cloud.xyz
     n_view = len(project_points(pts, cam, T))
     sparse = points_to_depth(pts, cam, T)
+    guide = sim.frame(0).tir
     gap = beam_gap_px(cam)
     rows = [
         ("projection (z-buffer)", lambda: points_to_depth(pts, cam, T)),
@@ -56,7 +62,11 @@ def main() -> None:
             "projection + parallax filter",
             lambda: points_to_depth(pts, cam, T, parallax_filter=True),
         ),
-        ("completion (ours)", lambda: complete_depth(sparse, beam_gap=gap)),
+        ("completion (ours, complete_depth)", lambda: complete_depth(sparse, beam_gap=gap)),
+        (
+            "thermal-guided scanline completion (complete_depth_guided)",
+            lambda: complete_depth_guided(sparse, guide, beam_gap=gap),
+        ),
         (
             "completion, IP-Basic baseline (fast, Gaussian, extrapolate)",
             lambda: ip_basic_fast(sparse),

@@ -94,7 +94,8 @@ def test_bag_to_sequence(tmp_path: Path, calib_file: Path, ver: int, storage: st
     assert main(["inspect", str(out)]) == 0
 
 
-def test_boxes_file_and_completed_depth(tmp_path: Path, calib_file: Path) -> None:
+@pytest.mark.parametrize("mode", ["completed", "guided"])
+def test_boxes_file_and_completed_depth(tmp_path: Path, calib_file: Path, mode: str) -> None:
     clouds, frames = _log()
     bag = write_bag(tmp_path / "log.bag", clouds, frames)
     boxes = tmp_path / "boxes.txt"

@@ -75,3 +75,23 @@ def test_empty_and_nan_clouds(tmp_path: Path, capsys) -> None:
     np.save(behind, np.array([[0, 0, -5.0]], np.float32))
     assert main(["depth", str(behind), "--calib", str(calib), "-o", str(tmp_path / "x.png")]) == 2
     assert "none of its 1 points" in capsys.readouterr().err
+
+
+def test_guided_completion_needs_matching_guide(tmp_path: Path, capsys) -> None:
+    cam = PinholeCamera.from_fov(64, 48, 50.0)
+    calib = save_calibration(
+        tmp_path / "c.yaml", Calibration(cam, RigidTransform(R_CAM_LIDAR, [0, 0, 0]))
+    )
+    pts = np.array([[5.0, y, z] for y in np.linspace(-2, 2, 60) for z in (-0.5, 0.0, 0.5)])
+    cloud = tmp_path / "c.npy"
+    np.save(cloud, pts.astype(np.float32))
+    guide = tmp_path / "g.png"
+    cv2.imwrite(str(guide), np.full((48, 64), 1000, np.uint16))
+    out = tmp_path / "d.png"
+    args = ["depth", str(cloud), "--calib", str(calib), "-o", str(out), "--complete"]
+    assert main([*args, "--guide", str(guide)]) == 0
+    d = cv2.imread(str(out), cv2.IMREAD_UNCHANGED)
+    assert np.median(d[d > 0]) == 5000
+    cv2.imwrite(str(guide), np.full((10, 10), 1000, np.uint16))
+    assert main([*args, "--guide", str(guide)]) == 2
+    assert "g.png" in capsys.readouterr().err

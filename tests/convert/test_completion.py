@@ -8,6 +8,7 @@ import pytest
 from tirdtrack.convert.completion import (
     beam_gap_px,
     complete_depth,
+    complete_depth_guided,
     ip_basic_fast,
     sparse_with_mask,
 )
@@ -93,3 +94,39 @@ def test_sparse_with_mask_and_bad_input() -> None:
         complete_depth(np.full((4, 4), np.nan, np.float32))
     with pytest.raises(ValueError, match=r"\(H, W\)"):
         complete_depth(np.zeros((4, 4, 1), np.float32))
+
+
+def test_guided_interpolation_is_exact_on_a_plane() -> None:
+    # A tilted plane: 1/Z affine in (u, v). Scanlines every 10 rows, every column.
+    H, W = 96, 64
+    v, u = np.mgrid[0:H, 0:W].astype(np.float64)
+    inv_true = 0.1 + 0.002 * u + 0.003 * v
+    d = np.zeros((H, W), np.float32)
+    d[3::10] = (1.0 / inv_true[3::10]).astype(np.float32)
+    out = complete_depth_guided(d, None, beam_gap=10)
+    np.testing.assert_allclose(out[3:84], 1.0 / inv_true[3:84], rtol=1e-4)
+
+
+def test_guide_places_the_edge_between_scanlines() -> None:
+    # A warm person (depth 3 m, guide 200) whose top edge lies at row 26, between scanlines at
+    # rows 20 (wall, 8 m, guide 50) and 30 (person). The midpoint split would put it at row 25.
+    H, W = 60, 20
+    truth = np.full((H, W), 8.0, np.float32)
+    truth[26:] = 3.0
+    guide = np.where(truth < 5, 200, 50).astype(np.uint16)
+    d = np.zeros((H, W), np.float32)
+    d[[10, 20, 30, 40, 50]] = truth[[10, 20, 30, 40, 50]]
+    guided = complete_depth_guided(d, guide, beam_gap=10)
+    np.testing.assert_array_equal(guided[15:45], truth[15:45])
+    plain = complete_depth_guided(d, None, beam_gap=10)
+    assert (plain[15:45] != truth[15:45]).sum() == W  # row 25 goes to the wrong side
+    with pytest.raises(ValueError, match="guide shape"):
+        complete_depth_guided(d, guide[:10], beam_gap=10)
+
+
+def test_guided_beats_morphological_on_the_scene(scene) -> None:
+    _, sparse, truth, _ = scene
+    m = truth > 0
+    a = complete_depth_guided(sparse, None, beam_gap=beam_gap_px(CAM))
+    b = ip_basic_fast(sparse)
+    assert np.sqrt(np.mean((a[m] - truth[m]) ** 2)) < 0.7 * np.sqrt(np.mean((b[m] - truth[m]) ** 2))

@@ -49,9 +49,10 @@ def add_parser(
     p.add_argument("--first-box", type=_box, metavar="X,Y,W,H", help="box of frame 0 only")
     p.add_argument(
         "--depth",
-        choices=("sparse", "completed"),
+        choices=("sparse", "completed", "guided"),
         default="sparse",
-        help="store projected returns only (default) or the 16-beam completion",
+        help="store projected returns only (default), the 16-beam completion, or the "
+        "thermal-guided completion (more accurate; depth then carries thermal edges)",
     )
     p.add_argument("--no-parallax-filter", action="store_true", help="keep occluded points")
     p.add_argument("--min-range", type=float, default=0.9, help="LiDAR min range, m (default 0.9)")

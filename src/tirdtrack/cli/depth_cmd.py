@@ -33,6 +33,12 @@ def add_parser(
         help="image size, needed for a KITTI calib.txt",
     )
     p.add_argument("--complete", action="store_true", help="16-beam-aware depth completion")
+    p.add_argument(
+        "--guide",
+        type=Path,
+        metavar="THERMAL",
+        help="with --complete: thermal frame (PNG/TIFF/HIKMICRO JPEG) guiding the completion",
+    )
     p.add_argument("--preview", type=Path, metavar="OUT.png", help="colour preview (fixed scale)")
     p.add_argument(
         "--preview-range",
@@ -58,7 +64,7 @@ def add_parser(
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from tirdtrack.convert.completion import beam_gap_px, complete_depth
+    from tirdtrack.convert.completion import beam_gap_px, complete_depth, complete_depth_guided
     from tirdtrack.convert.projection import points_to_depth
     from tirdtrack.io.calibration import load_calibration
     from tirdtrack.io.images import write_image
@@ -82,11 +88,23 @@ def run(args: argparse.Namespace) -> int:
             f"{args.cloud}: none of its {len(cloud)} points falls into the "
             f"{calib.camera.width}x{calib.camera.height} image of {args.calib}"
         )
+    if args.guide is not None and not args.complete:
+        raise ValueError("--guide needs --complete")
     if args.complete:
-        depth = np.minimum(
-            complete_depth(depth, beam_gap=beam_gap_px(calib.camera, args.beam_spacing)),
-            np.float32(args.max_range),
-        )
+        gap = beam_gap_px(calib.camera, args.beam_spacing)
+        if args.guide is not None:
+            from tirdtrack.io.thermal import read_thermal_image
+
+            guide = read_thermal_image(args.guide)
+            if guide.shape != depth.shape:
+                raise ValueError(
+                    f"{args.guide}: {guide.shape[1]}x{guide.shape[0]} thermal frame, the "
+                    f"calibration's camera is {depth.shape[1]}x{depth.shape[0]}"
+                )
+            depth = complete_depth_guided(depth, guide, beam_gap=gap)
+        else:
+            depth = complete_depth(depth, beam_gap=gap)
+        depth = np.minimum(depth, np.float32(args.max_range))
     write_image(args.out, np.rint(depth * 1000.0).astype(np.uint16))
     if args.preview is not None:
         from tirdtrack.io.preview import colorize_depth

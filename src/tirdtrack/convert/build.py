@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from tirdtrack.convert.completion import beam_gap_px, complete_depth
+from tirdtrack.convert.completion import beam_gap_px, complete_depth, complete_depth_guided
 from tirdtrack.convert.projection import ProjectedPoints, parallax_occluded, project_points
 from tirdtrack.convert.sync import (
     Trajectory,
@@ -46,7 +46,10 @@ _MAX_STORABLE_M = 65.0
 
 @dataclass(frozen=True)
 class DepthOptions:
-    """How depth is made. ``mode``: ``"sparse"`` (projected returns only) or ``"completed"``."""
+    """How depth is made. ``mode``: ``"sparse"`` (projected returns only), ``"completed"``
+    (:func:`~tirdtrack.convert.completion.complete_depth`) or ``"guided"`` (thermal-guided
+    scanline interpolation, :func:`~tirdtrack.convert.completion.complete_depth_guided`; more
+    accurate, but the depth then carries the thermal frame's edges)."""
 
     mode: str = "sparse"
     min_range_m: float = 0.9
@@ -55,8 +58,8 @@ class DepthOptions:
     beam_spacing_deg: float = 2.0
 
     def __post_init__(self) -> None:
-        if self.mode not in ("sparse", "completed"):
-            raise ValueError(f"depth mode must be 'sparse' or 'completed', got {self.mode!r}")
+        if self.mode not in ("sparse", "completed", "guided"):
+            raise ValueError(f"depth mode must be sparse, completed or guided, got {self.mode!r}")
         if self.max_range_m > _MAX_STORABLE_M:
             raise ValueError(f"max_range_m {self.max_range_m} > {_MAX_STORABLE_M} m (uint16 mm)")
 
@@ -173,17 +176,22 @@ def build_sequence(
     gap = beam_gap_px(cam, opts.beam_spacing_deg)
 
     def depth_frames() -> Iterator[np.ndarray]:
-        for sp in sync_points(
+        synced = sync_points(
             t_f,
             source.clouds(),
             clock_offset_ns=calib.clock_offset_ns,
             rotation_period_ns=clouds_list_period,
             trajectory=trajectory,
-        ):
+        )
+        guides = source.frames() if opts.mode == "guided" else iter(lambda: None, 0)
+        for sp, guide in zip(synced, guides, strict=False):
             d = _project(sp.xyz, calib, opts).to_image(cam.height, cam.width)
             if opts.mode == "completed":
-                d = np.minimum(complete_depth(d, beam_gap=gap), np.float32(opts.max_range_m))
-            yield d
+                d = complete_depth(d, beam_gap=gap)
+            elif opts.mode == "guided":
+                g = to_single_channel(np.asarray(guide), "thermal frame", False)
+                d = complete_depth_guided(d, g, beam_gap=gap)
+            yield np.minimum(d, np.float32(opts.max_range_m))
 
     # Thermal frames: bit depth from the first frame; all must agree and match the calibration.
     first = to_single_channel(np.asarray(next(iter(source.frames()))), "thermal frame 0", False)
@@ -222,7 +230,7 @@ def build_sequence(
         t_ns=tuple(int(v) for v in t_f),
         tir=TirEncoding(bit_depth=bits, kind="raw" if bits == 16 else "agc"),
         depth_scale_m=0.001,
-        depth_kind="completed" if opts.mode == "completed" else "sparse",
+        depth_kind="sparse" if opts.mode == "sparse" else "completed",
         camera=cam,
         T_cam_lidar=calib.T_cam_lidar,
         provenance={**source.description, "converter": "tirdtrack.convert.build"},

@@ -18,7 +18,15 @@ description):
   there, where copying the last value (IP-Basic) overestimates depth. Rows above the top scanline
   copy the column's top value (walls: constant depth for a fronto-parallel wall).
 
-Both return ``(H, W)`` float32 metres with 0 where no estimate exists (e.g. a column with no point).
+* :func:`complete_depth_guided` — slower (≈3 ms), more accurate: along each image column the gap
+  between two scanline samples is interpolated linearly in *inverse* depth (exact for any plane:
+  floors and walls lose the staircase of a dilation) when both samples lie on one surface (similar
+  depths, or a third sample beyond them continues the same line in inverse depth); across a depth
+  edge each pixel takes the sample whose **thermal** value (the guide image, 3×3-smoothed)
+  is closer to its own — a warm person against a cooler wall tells where the silhouette runs
+  between scanlines — or, without a guide, the nearer sample row (the midpoint split).
+
+All return ``(H, W)`` float32 metres with 0 where no estimate exists (e.g. a column with no point).
 :func:`sparse_with_mask` gives the alternative output: the sparse map and its validity mask.
 """
 
@@ -34,6 +42,7 @@ from tirdtrack.core.camera import PinholeCamera
 __all__ = [
     "beam_gap_px",
     "complete_depth",
+    "complete_depth_guided",
     "ip_basic_fast",
     "sparse_with_mask",
 ]
@@ -215,4 +224,76 @@ def complete_depth(
         out = _extend_bottom_inverse_linear(out, d, min_depth_m, beam_gap)
         if not out.all():
             out = _reinvert(_fill_empty(_invert(out), np.ones((31, 31), np.uint8)))
+    return out
+
+
+def complete_depth_guided(
+    depth_m: np.ndarray,
+    guide: np.ndarray | None = None,
+    *,
+    beam_gap: float = 10.0,
+    edge_gap_m: float = 0.3,
+    edge_rel: float = 0.1,
+    min_depth_m: float = 0.5,
+) -> np.ndarray:
+    """Scanline interpolation with thermal guidance at depth edges (module docstring).
+
+    Args:
+        depth_m: ``(H, W)`` float32 metres, 0 = no return.
+        guide: ``(H, W)`` thermal frame (any dtype, raw counts or AGC) co-registered with the
+            depth, or None (edges split at the midpoint between samples).
+        beam_gap: scanline spacing in pixels; gaps longer than 2.5× this are not bridged.
+        edge_gap_m, edge_rel: two samples are on different surfaces when their depths differ by
+            more than ``max(edge_gap_m, edge_rel · nearer)``.
+        min_depth_m: lower clip of the floor extrapolation.
+
+    Returns:
+        ``(H, W)`` float32 metres, 0 where nothing could be filled.
+    """
+    d = _check(depth_m)
+    H, W = d.shape
+    if guide is not None and np.shape(guide) != (H, W):
+        raise ValueError(f"guided completion: guide shape {np.shape(guide)} != depth {d.shape}")
+    # Close single-pixel gaps along the scanlines first (nearest wins), so every column sees them.
+    d = _reinvert(_fill_empty(_invert(d), np.ones((1, 3), np.uint8)))
+    valid = d > 0
+    rows = np.arange(H, dtype=np.int16)[:, None]
+    up = np.maximum.accumulate(np.where(valid, rows, np.int16(-1)), axis=0)
+    dn = np.minimum.accumulate(np.where(valid, rows, np.int16(H))[::-1], axis=0)[::-1]
+    ok = (up >= 0) & (dn < H) & ((dn - up) <= 2.5 * beam_gap)
+    cols = np.arange(W)[None, :]
+    upc, dnc = np.clip(up, 0, H - 1), np.clip(dn, 0, H - 1)
+    du, dd = d[upc, cols], d[dnc, cols]
+    w = (rows - up).astype(np.float32) / np.maximum(dn - up, 1).astype(np.float32)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lin = np.float32(1.0) / ((1 - w) / du + w / dd)
+    jump = np.abs(du - dd) > np.maximum(edge_gap_m, edge_rel * np.minimum(du, dd))
+    # A large jump is still one smooth surface when the next sample beyond either end continues
+    # the same line in inverse depth (a floor: 1/Z is linear in the row, and adjacent scanlines
+    # can differ by 40 % in depth there).
+    up2 = up[np.clip(up - 1, 0, H - 1), cols]
+    dn2 = dn[np.clip(dn + 1, 0, H - 1), cols]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        iu, idn = 1.0 / du, 1.0 / dd
+        iu2 = 1.0 / d[np.clip(up2, 0, H - 1), cols]
+        id2 = 1.0 / d[np.clip(dn2, 0, H - 1), cols]
+        slope = (idn - iu) / np.maximum(dn - up, 1)
+        tol = 0.2 * np.abs(idn - iu) + 0.002
+        above_ok = (up2 >= 0) & (np.abs(iu2 - (iu - slope * (up - up2))) < tol)
+        below_ok = (dn2 < H) & (np.abs(id2 - (idn + slope * (dn2 - dn))) < tol)
+    edge = jump & ~(above_ok | below_ok)
+    if guide is None:
+        pick_up = w < 0.5
+    else:
+        g = cv2.blur(np.asarray(guide, dtype=np.float32), (3, 3))
+        diff_u = np.abs(g - g[upc, cols])
+        diff_d = np.abs(g - g[dnc, cols])
+        pick_up = np.where(diff_u != diff_d, diff_u < diff_d, w < 0.5)
+    out = np.where(edge, np.where(pick_up, du, dd), lin)
+    out = np.where(ok | valid, out, np.float32(0.0)).astype(np.float32)
+    out = _reinvert(_extend_top(_invert(out)))
+    out = _extend_bottom_inverse_linear(out, d, min_depth_m, beam_gap)
+    if not out.all():
+        # Wide holes (no return over several scanlines, image sides): the morphological result.
+        out = np.where(out > 0, out, complete_depth(depth_m, beam_gap=beam_gap))
     return out
