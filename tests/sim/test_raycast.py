@@ -76,11 +76,15 @@ def test_culling_matches_brute_force() -> None:
     rng = np.random.default_rng(0)
     grid = _pinhole_grid()
     prims = []
-    for _ in range(25):
-        c = rng.uniform([1.5, -2, -1.5], [8, 2, 1.5])
+    for i in range(60):
+        # Most in front; some beside or behind the camera, straddling its plane.
+        c = rng.uniform([1.5, -2, -1.5], [8, 2, 1.5]) if i < 30 else rng.uniform(-3, 3, 3)
         kind = rng.integers(3)
         if kind == 0:
-            prims.append(AABB(tuple(c - 0.3), tuple(c + rng.uniform(0.05, 0.8, 3))))
+            lo = c - rng.uniform(0.05, 1.5, 3)
+            if np.all(lo <= 0) and np.all(c + 0.8 >= 0):
+                continue  # the camera may not sit inside a box
+            prims.append(AABB(tuple(lo), tuple(c + rng.uniform(0.05, 0.8, 3))))
         elif kind == 1:
             prims.append(Capsule(tuple(c), tuple(c + rng.uniform(-0.6, 0.6, 3)), 0.1))
         else:

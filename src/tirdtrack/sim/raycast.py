@@ -34,6 +34,9 @@ __all__ = [
 
 _EPS = np.float32(1e-4)
 _F32 = np.float32
+_NEAR = 1e-3
+#: The 12 edges of a box as pairs of corner indices (corner k has bits x, y, z = k>>2, k>>1, k).
+_EDGES = np.array([(i, i | b) for i in range(8) for b in (1, 2, 4) if not i & b])
 
 
 @dataclass
@@ -86,8 +89,8 @@ class RayGrid:
         """Culling rectangles of ``P`` boxes ``[lo, hi]`` (each ``(P, 3)``) at once.
 
         Returns ``(P, 4)`` int64 ``r0, r1, c0, c1`` (rows ``[r0, r1)``, columns ``[c0, c1)``);
-        empty (``r0 == r1``) when no ray can hit, the whole grid when a corner lies behind the
-        panel plane.
+        empty (``r0 == r1``) when no ray can hit (boxes wholly behind the panel plane included);
+        a box partly behind it is bounded by the plane section (exact for a convex box).
         """
         R, C = self.shape
         m = self.margin_m
@@ -97,23 +100,41 @@ class RayGrid:
         both = np.stack([lo, hi], axis=1)  # (P, 2, 3)
         corners = np.stack([both[:, sel[:, a], a] for a in range(3)], axis=-1)  # (P, 8, 3)
         p = (corners - self.c_panel) @ self.R_panel_world.T
-        behind = np.any(p[..., 2] <= 1e-3, axis=1)
-        z = np.where(p[..., 2] > 1e-3, p[..., 2], 1.0)
-        xn, yn = p[..., 0] / z, p[..., 1] / z
+        z = p[..., 2]
+        front = z > _NEAR
+        # A box partly behind the panel plane: its visible part is bounded by the corners in
+        # front and the points where its 12 edges cross the plane z = _NEAR (convexity).
+        a, b = p[:, _EDGES[:, 0]], p[:, _EDGES[:, 1]]
+        za, zb = a[..., 2], b[..., 2]
+        crosses = (za - _NEAR) * (zb - _NEAR) < 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f = np.where(crosses, (_NEAR - za) / (zb - za), 0.0)
+        cross_pts = a + f[..., None] * (b - a)
+        pts = np.concatenate([p, cross_pts], axis=1)
+        ok = np.concatenate([front, crosses], axis=1)
+        zz = np.where(ok, np.maximum(pts[..., 2], _NEAR), 1.0)
+        xn = pts[..., 0] / zz
+        yn = pts[..., 1] / zz
+        xmin = np.where(ok, xn, np.inf).min(1)
+        xmax = np.where(ok, xn, -np.inf).max(1)
+        ymin = np.where(ok, yn, np.inf).min(1)
+        ymax = np.where(ok, yn, -np.inf).max(1)
+        # The eye inside the (inflated) box sees it everywhere.
+        inside = np.all((self.c_panel >= lo) & (self.c_panel <= hi), axis=1)
         out = np.zeros((len(lo), 4), dtype=np.int64)
-        for (first, last), lo_b, hi_b, vals, n in (
-            ((0, 1), self.row_lo, self.row_hi, yn, R),
-            ((2, 3), self.col_lo, self.col_hi, xn, C),
+        for (first, last), lo_b, hi_b, vmin, vmax, n in (
+            ((0, 1), self.row_lo, self.row_hi, ymin, ymax, R),
+            ((2, 3), self.col_lo, self.col_hi, xmin, xmax, C),
         ):
-            ok = (hi_b[None] >= vals.min(1)[:, None]) & (lo_b[None] <= vals.max(1)[:, None])
-            any_ok = ok.any(1)
-            i0 = np.argmax(ok, axis=1)
-            i1 = n - np.argmax(ok[:, ::-1], axis=1)
+            hit = (hi_b[None] >= vmin[:, None]) & (lo_b[None] <= vmax[:, None])
+            any_ok = hit.any(1)
+            i0 = np.argmax(hit, axis=1)
+            i1 = n - np.argmax(hit[:, ::-1], axis=1)
             out[:, first] = np.where(any_ok, np.maximum(i0 - self.pad, 0), 0)
             out[:, last] = np.where(any_ok, np.minimum(i1 + self.pad, n), 0)
         empty = (out[:, 0] >= out[:, 1]) | (out[:, 2] >= out[:, 3])
         out[empty] = 0
-        out[behind] = (0, R, 0, C)
+        out[inside] = (0, R, 0, C)
         return out
 
     def rect(self, lo: np.ndarray, hi: np.ndarray) -> tuple[int, int, int, int] | None:

@@ -30,7 +30,6 @@ import numpy as np
 
 from tirdtrack.convert.projection import points_to_depth
 from tirdtrack.convert.sync import SyncedPoints, sync_points
-from tirdtrack.convert.sync import Trajectory as SyncTrajectory
 from tirdtrack.core.camera import PinholeCamera
 from tirdtrack.core.transforms import RigidTransform, rot_x, rot_z
 from tirdtrack.io.pointcloud import PointCloud
@@ -460,13 +459,25 @@ class Simulator:
             stamp,
         )
 
-    def _trajectory(self, t0_ns: int, t1_ns: int) -> SyncTrajectory | None:
-        """True ``T_world_lidar`` poses for deskewing (None when the robot stands still)."""
-        if self.spec.robot.is_static:
-            return None
-        t_ns = np.arange(t0_ns - 200_000_000, t1_ns + 200_000_000, 5_000_000, dtype=np.int64)
-        yaw, org = self._lidar_poses(t_ns * 1e-9)
-        return SyncTrajectory(t_ns, np.stack([rot_z(float(a)) for a in yaw]), org)
+    def _deskew(self, xyz: np.ndarray, dt_ns: np.ndarray, t_ns: int) -> np.ndarray:
+        """Points in the LiDAR frame at their firing times → the LiDAR frame at ``t_ns``.
+
+        ``p' = T_world_lidar(t)⁻¹ · T_world_lidar(t_i) · p`` with the robot's true planar pose;
+        the same operation as ``convert.sync``'s deskew, done in closed form for a planar pose
+        (that one interpolates general 3-D rotations, ~50× slower for 5,000 firing times).
+        """
+        yaw_i, org_i = self._lidar_poses((t_ns + dt_ns) * 1e-9)
+        yaw_f, org_f = self._lidar_poses(np.array([t_ns * 1e-9]))
+        c, s_ = np.cos(yaw_i), np.sin(yaw_i)
+        x, y = xyz[:, 0].astype(np.float64), xyz[:, 1].astype(np.float64)
+        rx = c * x - s_ * y + org_i[:, 0] - org_f[0, 0]
+        ry = s_ * x + c * y + org_i[:, 1] - org_f[0, 1]
+        cf, sf = np.cos(yaw_f[0]), np.sin(yaw_f[0])
+        out = np.empty(xyz.shape, np.float32)
+        out[:, 0] = cf * rx + sf * ry
+        out[:, 1] = -sf * rx + cf * ry
+        out[:, 2] = xyz[:, 2] + org_i[:, 2] - org_f[0, 2]
+        return out
 
     def synced(self, indices: list[int]) -> Iterator[SyncedPoints]:
         """LiDAR points paired with frames ``indices`` (increasing) by the project's sync code."""
@@ -480,12 +491,8 @@ class Simulator:
                 yield self.pass_cloud(s)
                 s += 1
 
-        return sync_points(
-            t,
-            clouds(),
-            rotation_period_ns=round(L.sweep_ns),
-            trajectory=self._trajectory(int(t[0]), int(t[-1])),
-        )
+        # Deskewing is done in frame() (planar, closed form), so no trajectory here.
+        return sync_points(t, clouds(), rotation_period_ns=round(L.sweep_ns))
 
     # -- frames ------------------------------------------------------------------------------------
     def frame_t_ns(self, index: int) -> int:
@@ -518,7 +525,9 @@ class Simulator:
             )
         if synced is None:
             synced = next(iter(self.synced([index])))
-        xyz_l = synced.xyz.astype(np.float64)
+        xyz_l = synced.xyz
+        if not self.spec.robot.is_static and len(xyz_l):
+            xyz_l = self._deskew(xyz_l, synced.dt_ns, t_ns)
         depth = points_to_depth(
             xyz_l,
             self.camera,
@@ -548,7 +557,7 @@ class Simulator:
             n_alone,
             xyz,
             cam["temp"],
-            synced.xyz,
+            np.asarray(xyz_l, np.float32),
             synced.dt_ns,
             rgb,
         )
