@@ -110,19 +110,34 @@ def _rows(h: int) -> np.ndarray:
     return np.arange(h, dtype=np.int16)[:, None]
 
 
-def _extend_top(inv: np.ndarray) -> np.ndarray:
-    """Copy each column's top-most valid value to all rows above it (IP-Basic extrapolation)."""
+def _extend_top(inv: np.ndarray, band: int | None = None) -> np.ndarray:
+    """Copy each column's top-most valid value to all rows above it (IP-Basic extrapolation).
+
+    Only the first ``band`` rows are searched (default: all); a column with no value there is
+    left for the final hole fill. Modifies and returns ``inv``.
+    """
     H, W = inv.shape
-    rows = _rows(H)
-    # max over rows of valid·(H − row) is H − (top-most valid row); 0 for an empty column.
-    top = H - ((inv > _VALID_M) * (np.int16(H) - rows)).max(axis=0)
-    # Columns with no value get top = H and a fill value of 0, i.e. stay empty.
-    top_val = inv[np.minimum(top, H - 1), np.arange(W)] * (top < H)
-    return np.where(rows < top[None, :], top_val[None, :], inv)
+    b = H if band is None else max(1, min(H, band))
+    part = inv[:b]
+    rows = _rows(b)
+    # max over rows of valid·(b − row) is b − (top-most valid row); 0 for an empty column.
+    top = b - ((part > _VALID_M) * (np.int16(b) - rows)).max(axis=0)
+    top_val = part[np.minimum(top, b - 1), np.arange(W)] * (top < b)
+    inv[:b] = np.where(rows < top[None, :], top_val[None, :], part)
+    return inv
+
+
+def _occupied_rows(sparse: np.ndarray) -> np.ndarray:
+    """Indices of the rows holding at least one sample."""
+    return np.flatnonzero(sparse.max(axis=1) > 0)
 
 
 def _extend_bottom_inverse_linear(
-    d: np.ndarray, sparse: np.ndarray, min_m: float, beam_gap: float
+    d: np.ndarray,
+    sparse: np.ndarray,
+    min_m: float,
+    beam_gap: float,
+    occupied: np.ndarray | None = None,
 ) -> np.ndarray:
     """Fill rows below each column's lowest *sparse* sample, linear in ``1/Z`` along the column.
 
@@ -132,7 +147,8 @@ def _extend_bottom_inverse_linear(
     scanlines), which keeps the work to a band of rows. Modifies and returns ``d``.
     """
     H, W = d.shape
-    occupied = np.flatnonzero(sparse.max(axis=1) > 0)
+    if occupied is None:
+        occupied = _occupied_rows(sparse)
     if occupied.size == 0:
         return d
     b0 = max(0, int(occupied[-1]) - int(4 * beam_gap))
@@ -217,11 +233,12 @@ def complete_depth(
     inv = _fill_empty(inv, np.ones((kh + 4, 2 * kw + 3), np.uint8))
     if smooth:
         inv = cv2.medianBlur(inv, 5)
-    if extrapolate:
-        inv = _extend_top(inv)
+    occ = _occupied_rows(d) if extrapolate else None
+    if occ is not None and occ.size:
+        inv = _extend_top(inv, int(occ[0]) + kh + int(2 * beam_gap))
     out = _reinvert(inv)
-    if extrapolate:
-        out = _extend_bottom_inverse_linear(out, d, min_depth_m, beam_gap)
+    if occ is not None:
+        out = _extend_bottom_inverse_linear(out, d, min_depth_m, beam_gap, occ)
         if not out.all():
             out = _reinvert(_fill_empty(_invert(out), np.ones((31, 31), np.uint8)))
     return out

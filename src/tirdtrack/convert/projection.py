@@ -77,9 +77,10 @@ def _as_points(points_lidar: np.ndarray) -> np.ndarray:
     if p.ndim != 2 or p.shape[1] < 3:
         raise ValueError(f"points_lidar: expected an (N, 3+) array, got shape {p.shape}")
     # float32 is exact to < 0.01 mm at 100 m and halves the memory traffic of a sweep.
-    xyz = np.ascontiguousarray(p[:, :3], dtype=np.float32)
-    if np.isfinite(xyz.sum()):
-        return xyz  # fast path: a NaN/inf anywhere would make the sum non-finite
+    return np.ascontiguousarray(p[:, :3], dtype=np.float32)
+
+
+def _check_finite(xyz: np.ndarray) -> None:
     bad = ~np.isfinite(xyz).all(axis=1)
     if bad.any():
         first = int(np.flatnonzero(bad)[0])
@@ -87,7 +88,6 @@ def _as_points(points_lidar: np.ndarray) -> np.ndarray:
             f"points_lidar: {int(bad.sum())} of {len(xyz)} points have NaN/inf coordinates "
             f"(first at row {first}); drop no-return points before projecting"
         )
-    return xyz
 
 
 _BOUNDS_CACHE: dict[int, tuple[PinholeCamera, tuple[float, float, float, float]]] = {}
@@ -160,6 +160,10 @@ def project_points(
     # Cull cheaply first: camera z needs one dot product per point, and a full sweep has ~7x more
     # points than a 50° camera sees.
     z_all = xyz @ R[2] + t[2]
+    # Any NaN/inf coordinate makes its z non-finite (NaN·0 and inf·0 are NaN), so one sum over
+    # z checks the whole cloud; the detailed check runs only then (a finite overflow passes it).
+    if not np.isfinite(z_all.sum(dtype=np.float64)):
+        _check_finite(xyz)
     keep = np.flatnonzero(z_all > 1e-3)
     z = z_all[keep]
     # np.take is several times faster than fancy indexing for selecting (N, 3) rows.
