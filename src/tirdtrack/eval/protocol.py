@@ -11,6 +11,7 @@ the rules that produced it. The defaults follow the toolkit each metric is usual
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any
 
 import numpy as np
 
@@ -143,7 +144,7 @@ def protocol_with_overrides(base: Protocol, items: list[str]) -> Protocol:
         ValueError: an unknown key (the valid ones are listed) or a value of the wrong type.
     """
     by_name = {f.name: f for f in fields(Protocol)}
-    changes: dict[str, object] = {}
+    changes: dict[str, Any] = {}
     for item in items:
         key, sep, raw = item.partition("=")
         key = key.strip()

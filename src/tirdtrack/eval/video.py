@@ -98,8 +98,9 @@ def render_frames(
             g = np.clip((g - lo) * (255.0 / (hi - lo)), 0, 255).astype(np.uint8)
             img = np.repeat(g[..., None], 3, axis=2)
         panels = [cv2.resize(np.ascontiguousarray(img), (w, h), interpolation=cv2.INTER_NEAREST)]
-        if seq.has("depth"):
-            d = colorize_depth(seq.load("depth", i), *depth_range_m)
+        depth_m = seq.load("depth", i)
+        if depth_m is not None:
+            d = colorize_depth(depth_m, *depth_range_m)
             panels.append(cv2.resize(d, (w, h), interpolation=cv2.INTER_NEAREST))
         for p in panels:
             _box(p, seq.gt_xywh[i], scale, _GT_RGB)
@@ -142,13 +143,14 @@ def write_video(
     if suffix == ".gif":
         import imageio.v2 as imageio
 
-        with imageio.get_writer(out, mode="I", duration=1.0 / rate, loop=0) as writer:
+        with imageio.get_writer(out, mode="I", duration=1.0 / rate, loop=0) as gif:
             for f in frames:
-                writer.append_data(f)
+                gif.append_data(f)  # type: ignore[attr-defined]
         return out
     first = next(frames)
     size = (first.shape[1], first.shape[0])
-    writer = cv2.VideoWriter(str(out), cv2.VideoWriter_fourcc(*"mp4v"), rate, size)
+    fourcc = cv2.VideoWriter_fourcc(*"mp4v")  # type: ignore[attr-defined]
+    writer = cv2.VideoWriter(str(out), fourcc, rate, size)
     if not writer.isOpened():
         raise ValueError(f"{out}: OpenCV cannot open an mp4v writer here")
     try:
