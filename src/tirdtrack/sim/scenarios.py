@@ -18,7 +18,7 @@ import numpy as np
 
 from .people import Person, PersonSpec, Trajectory, random_person
 from .raycast import AABB
-from .scene import ROOM_KINDS, Material, Scene, build_room, finalize
+from .scene import ROOM_KINDS, Material, Scene, build_room, finalize, room_box
 
 __all__ = [
     "SCENARIOS",
@@ -147,15 +147,23 @@ def _path_samples(wp: np.ndarray, step_m: float = 0.2) -> np.ndarray:
     return np.vstack(out)
 
 
+def _blocks(box: AABB, pts_xy: np.ndarray, clearance: float = 0.35) -> bool:
+    """True if floor points ``pts_xy`` come within ``clearance`` of ``box``'s footprint."""
+    lo, hi = np.asarray(box.lo) - clearance, np.asarray(box.hi) + clearance
+    p = pts_xy
+    return bool(
+        np.any((p[:, 0] > lo[0]) & (p[:, 0] < hi[0]) & (p[:, 1] > lo[1]) & (p[:, 1] < hi[1]))
+    )
+
+
 # -- assembly --
 @dataclass
 class _Plan:
-    kind: str
+    room: _Room
     ambient_c: float
     target: tuple[PersonSpec, Trajectory]
     others: list[tuple[PersonSpec, Trajectory]] = field(default_factory=list)
     robot: RobotPath = field(default_factory=RobotPath.static)
-    length_m: float | None = None
     clutter: float = 0.5
     heat_sources: float = 0.5
     extra: list[tuple[AABB, Material]] = field(default_factory=list)
@@ -169,14 +177,23 @@ def _assemble(
     params: dict[str, Any],
     contrast_k: tuple[float, float],
 ) -> ScenarioSpec:
+    # Nobody walks through a placed object: drop objects on the target's path, then any
+    # bystander whose path runs through what is left.
+    target_pts = _path_samples(plan.target[1].waypoints)
+    plan.extra = [e for e in plan.extra if not _blocks(e[0], target_pts)]
+    plan.others = [
+        o
+        for o in plan.others
+        if not any(_blocks(e[0], _path_samples(o[1].waypoints)) for e in plan.extra)
+    ]
     trajs = [plan.target[1]] + [t for _, t in plan.others]
     clear = np.vstack([_path_samples(t.waypoints) for t in trajs] + [plan.robot.waypoints[:, 1:3]])
     scene = build_room(
-        plan.kind,
+        plan.room.kind,
         rng,
         plan.ambient_c,
         clear,
-        length_m=plan.length_m,
+        box=plan.room.box,
         clutter=plan.clutter,
         heat_sources=plan.heat_sources,
     )
@@ -195,7 +212,7 @@ def _assemble(
     scene.people = [Person(s, t) for s, t in [plan.target, *plan.others]]
     finalize(scene, rng)
     p = {
-        "room": plan.kind,
+        "room": plan.room.kind,
         "ambient_c": round(plan.ambient_c, 3),
         "n_people": len(scene.people),
         "target_height_m": round(plan.target[0].height_m, 3),
@@ -208,25 +225,54 @@ def _distractor(
     rng: np.random.Generator,
     duration: float,
     ambient: float,
-    room_len: float,
+    room: _Room,
     seated_p: float = 0.5,
 ) -> tuple[PersonSpec, Trajectory]:
     spec = random_person(rng, ambient)
     if rng.random() < seated_p:
-        p = _visible_point(rng, 4.0, min(room_len - 1.5, 9.0), -3.0, 3.0)
+        p = _visible_point(rng, 4.0, min(room.x_hi - 0.7, 9.0), room.y_lo, room.y_hi)
         wp = np.array([[0.0, *p], [duration + 2.0, *p]])
         return spec, Trajectory(
             wp, ((-5.0, duration + 5.0),), initial_yaw=float(rng.uniform(-np.pi, np.pi))
         )
     wp = _wander(
-        rng, duration, 4.0, min(room_len - 1.0, 10.0), -3.0, 3.0, float(rng.uniform(0.7, 1.3)), 0.3
+        rng,
+        duration,
+        4.0,
+        min(room.x_hi, 10.0),
+        room.y_lo,
+        room.y_hi,
+        float(rng.uniform(0.7, 1.3)),
+        0.3,
     )
     return spec, Trajectory(wp)
 
 
-def _common(rng: np.random.Generator, kind: str | None = None) -> tuple[str, float]:
+@dataclass(frozen=True)
+class _Room:
+    """The room drawn before the paths, so that paths stay inside it (0.6 m from the walls)."""
+
+    kind: str
+    box: tuple[tuple[float, float, float], tuple[float, float, float]]
+
+    @property
+    def y_lo(self) -> float:
+        return self.box[0][1] + 0.6
+
+    @property
+    def y_hi(self) -> float:
+        return self.box[1][1] - 0.6
+
+    @property
+    def x_hi(self) -> float:
+        return self.box[1][0] - 0.8
+
+
+def _common(
+    rng: np.random.Generator, kind: str | None = None, length_m: float | None = None
+) -> tuple[_Room, float]:
     kind = kind or str(rng.choice(ROOM_KINDS[::2] if rng.random() < 0.7 else ROOM_KINDS))
-    return kind, float(rng.uniform(19.0, 24.0))
+    return _Room(kind, room_box(kind, rng, length_m)), float(rng.uniform(19.0, 24.0))
 
 
 def _maybe_sit(rng: np.random.Generator, wp: np.ndarray, p: float) -> tuple[np.ndarray, tuple]:
@@ -244,12 +290,14 @@ def _maybe_sit(rng: np.random.Generator, wp: np.ndarray, p: float) -> tuple[np.n
 
 # -- the scenarios --
 def _walk(rng: np.random.Generator, duration: float) -> ScenarioSpec:
-    kind, amb = _common(rng)
+    room, amb = _common(rng)
     speed = float(rng.uniform(0.8, 1.5))
-    wp, sits = _maybe_sit(rng, _wander(rng, duration, 2.5, 8.0, -3.5, 3.5, speed), 0.3)
-    plan = _Plan(kind, amb, (random_person(rng, amb), Trajectory(_extend(wp, duration + 1), sits)))
+    wp, sits = _maybe_sit(
+        rng, _wander(rng, duration, 2.5, min(8.0, room.x_hi), room.y_lo, room.y_hi, speed), 0.3
+    )
+    plan = _Plan(room, amb, (random_person(rng, amb), Trajectory(_extend(wp, duration + 1), sits)))
     if rng.random() < 0.6:
-        plan.others.append(_distractor(rng, duration, amb, 10.0))
+        plan.others.append(_distractor(rng, duration, amb, room))
     return _assemble(
         "walk",
         plan,
@@ -261,19 +309,18 @@ def _walk(rng: np.random.Generator, duration: float) -> ScenarioSpec:
 
 
 def _approach_recede(rng: np.random.Generator, duration: float) -> ScenarioSpec:
-    kind, amb = _common(rng)
+    room, amb = _common(rng, length_m=12.5)
     speed = float(rng.uniform(0.9, 1.4))
     far, near = float(rng.uniform(9.0, 10.0)), float(rng.uniform(1.5, 2.0))
     pts = []
     for i in range(int(duration * speed / (far - near)) + 3):
         x = far if i % 2 == 0 else near
-        pts.append(np.array([x, float(rng.uniform(-0.25, 0.25)) * x * np.tan(_HALF_FOV)]))
+        y = float(rng.uniform(-0.25, 0.25)) * x * np.tan(_HALF_FOV)
+        pts.append(np.array([x, float(np.clip(y, room.y_lo, room.y_hi))]))
     wp = _walk_through(pts, speed, rng, 0.4)
-    plan = _Plan(
-        kind, amb, (random_person(rng, amb), Trajectory(_extend(wp, duration + 1))), length_m=12.5
-    )
+    plan = _Plan(room, amb, (random_person(rng, amb), Trajectory(_extend(wp, duration + 1))))
     if rng.random() < 0.5:
-        plan.others.append(_distractor(rng, duration, amb, 12.5))
+        plan.others.append(_distractor(rng, duration, amb, room))
     return _assemble(
         "approach_recede",
         plan,
@@ -285,9 +332,11 @@ def _approach_recede(rng: np.random.Generator, duration: float) -> ScenarioSpec:
 
 
 def _turn(rng: np.random.Generator, duration: float) -> ScenarioSpec:
-    kind, amb = _common(rng)
+    room, amb = _common(rng)
     speed = float(rng.uniform(0.7, 1.2))
-    cx, r = float(rng.uniform(4.0, 6.5)), float(rng.uniform(0.8, 1.4))
+    cx, r = float(rng.uniform(4.0, min(6.5, room.x_hi - 1.5))), float(rng.uniform(0.8, 1.4))
+    cy = (room.y_lo + room.y_hi) / 2 if room.kind == "corridor" else 0.0
+    r = min(r, (room.y_hi - room.y_lo) / 2)
     pts = []
     a0 = float(rng.uniform(0, 2 * np.pi))
     direction = 1 if rng.random() < 0.5 else -1
@@ -296,15 +345,15 @@ def _turn(rng: np.random.Generator, duration: float) -> ScenarioSpec:
         if i % 14 == 13:  # now and then reverse on the spot: a 180° turn
             direction = -direction
         a0 += direction * 2 * np.pi / 10
-        pts.append(np.array([cx + r * np.cos(a0), r * np.sin(a0)]))
+        pts.append(np.array([cx + r * np.cos(a0), cy + r * np.sin(a0)]))
     wp, sits = _maybe_sit(rng, _walk_through(pts, speed, rng, 0.15), 0.25)
     plan = _Plan(
-        kind,
+        room,
         amb,
         (random_person(rng, amb), Trajectory(_extend(wp, duration + 1), sits, turn_s=0.6)),
     )
     if rng.random() < 0.4:
-        plan.others.append(_distractor(rng, duration, amb, 10.0))
+        plan.others.append(_distractor(rng, duration, amb, room))
     return _assemble(
         "turn",
         plan,
@@ -316,7 +365,7 @@ def _turn(rng: np.random.Generator, duration: float) -> ScenarioSpec:
 
 
 def _crossing(rng: np.random.Generator, duration: float) -> ScenarioSpec:
-    kind, amb = _common(rng, "classroom" if rng.random() < 0.5 else "lab")
+    room, amb = _common(rng, "classroom" if rng.random() < 0.5 else "lab")
     target = random_person(rng, amb)
     # The distractor shares the target's heat signature and build, differs slightly in height.
     twin = replace(
@@ -328,7 +377,7 @@ def _crossing(rng: np.random.Generator, duration: float) -> ScenarioSpec:
     d2 = d1 + float(rng.choice([-1.0, 1.0])) * float(rng.uniform(1.5, 3.0))
     d2 = float(np.clip(d2, 2.0, 9.5))
     speed = float(rng.uniform(0.8, 1.3))
-    wp = _wander(rng, duration, d1 - 0.5, d1 + 0.5, -2.0, 2.0, speed * 0.8, 0.3)
+    wp = _wander(rng, duration, d1 - 0.5, d1 + 0.5, room.y_lo, room.y_hi, speed * 0.8, 0.3)
     # The twin crosses the view laterally, back and forth, timed to pass the target.
     half = d2 * np.tan(np.deg2rad(32)) + 0.5
     s2 = float(rng.uniform(0.9, 1.4))
@@ -338,7 +387,7 @@ def _crossing(rng: np.random.Generator, duration: float) -> ScenarioSpec:
     ]
     wp2 = _walk_through(pts, s2, rng, 0.5, t0=-float(rng.uniform(0.0, 2 * half / s2)))
     plan = _Plan(
-        kind,
+        room,
         amb,
         (target, Trajectory(_extend(wp, duration + 1))),
         [(twin, Trajectory(_extend(wp2, duration + 1)))],
@@ -355,11 +404,11 @@ def _crossing(rng: np.random.Generator, duration: float) -> ScenarioSpec:
 
 
 def _heat_clutter(rng: np.random.Generator, duration: float) -> ScenarioSpec:
-    kind, amb = _common(rng)
+    room, amb = _common(rng)
     speed = float(rng.uniform(0.8, 1.3))
-    wp = _wander(rng, duration, 3.0, 7.5, -3.0, 3.0, speed)
+    wp = _wander(rng, duration, 3.0, min(7.5, room.x_hi), room.y_lo, room.y_hi, speed)
     plan = _Plan(
-        kind,
+        room,
         amb,
         (random_person(rng, amb), Trajectory(_extend(wp, duration + 1))),
         clutter=0.7,
@@ -376,7 +425,7 @@ def _heat_clutter(rng: np.random.Generator, duration: float) -> ScenarioSpec:
         )
         plan.extra.append((AABB((x, y - w / 2, 0.0), (x + w, y + w / 2, h)), hot))
     if rng.random() < 0.5:
-        plan.others.append(_distractor(rng, duration, amb, 10.0, seated_p=0.8))
+        plan.others.append(_distractor(rng, duration, amb, room, seated_p=0.8))
     return _assemble(
         "heat_clutter",
         plan,
@@ -388,14 +437,14 @@ def _heat_clutter(rng: np.random.Generator, duration: float) -> ScenarioSpec:
 
 
 def _low_contrast(rng: np.random.Generator, duration: float) -> ScenarioSpec:
-    kind, _ = _common(rng)
+    room, _ = _common(rng)
     amb = float(rng.uniform(29.5, 31.5))
     speed = float(rng.uniform(0.8, 1.4))
-    wp = _wander(rng, duration, 2.5, 7.5, -3.0, 3.0, speed)
+    wp = _wander(rng, duration, 2.5, min(7.5, room.x_hi), room.y_lo, room.y_hi, speed)
     target = random_person(rng, amb, insulation=float(rng.uniform(0.85, 1.0)))
-    plan = _Plan(kind, amb, (target, Trajectory(_extend(wp, duration + 1))), heat_sources=0.3)
+    plan = _Plan(room, amb, (target, Trajectory(_extend(wp, duration + 1))), heat_sources=0.3)
     if rng.random() < 0.5:
-        plan.others.append(_distractor(rng, duration, amb, 10.0))
+        plan.others.append(_distractor(rng, duration, amb, room))
     return _assemble(
         "low_contrast",
         plan,
@@ -407,34 +456,39 @@ def _low_contrast(rng: np.random.Generator, duration: float) -> ScenarioSpec:
 
 
 def _occlusion(rng: np.random.Generator, duration: float) -> ScenarioSpec:
-    kind, amb = _common(rng, "classroom" if rng.random() < 0.6 else "lab")
+    room, amb = _common(rng, "classroom" if rng.random() < 0.6 else "lab")
     speed = float(rng.uniform(0.8, 1.3))
     depth = float(rng.uniform(4.5, 7.0))
     half = depth * np.tan(_HALF_FOV)
     pts = [
-        np.array([depth + float(rng.uniform(-0.4, 0.4)), half * (1 if i % 2 else -1)])
+        np.array(
+            [
+                depth + float(rng.uniform(-0.3, 0.3)),
+                float(np.clip(half * (1 if i % 2 else -1), room.y_lo, room.y_hi)),
+            ]
+        )
         for i in range(int(duration * speed / (2 * half)) + 3)
     ]
     wp = _walk_through(pts, speed, rng, 0.2)
     plan = _Plan(
-        kind, amb, (random_person(rng, amb), Trajectory(_extend(wp, duration + 1))), clutter=0.4
+        room, amb, (random_person(rng, amb), Trajectory(_extend(wp, duration + 1))), clutter=0.4
     )
     wood = Material("desk", amb, 0.9, 0.5, 0.1, 0.0, (0.55, 0.4, 0.25))
     metal = Material("cabinet", amb - 0.5, 0.85, 0.7, 0.1, 0.0, (0.45, 0.47, 0.5))
     # A tall cabinet on the line of sight (brief full occlusion) and a desk (legs hidden).
     # Near the path and narrow, so full occlusion is brief (about a second at walking speed).
-    xc = depth * float(rng.uniform(0.65, 0.8))
+    xc = min(depth * float(rng.uniform(0.6, 0.75)), depth - 1.15)
     yc = float(rng.uniform(-0.4, 0.4)) * xc * np.tan(_HALF_FOV)
     wc = float(rng.uniform(0.45, 0.7))
     plan.extra.append(
         (AABB((xc, yc - wc / 2, 0.0), (xc + 0.4, yc + wc / 2, float(rng.uniform(1.9, 2.2)))), metal)
     )
-    xd = depth - float(rng.uniform(0.9, 1.4))
+    xd = depth - float(rng.uniform(1.45, 1.8))
     yd = -yc + float(rng.uniform(-0.3, 0.3))
     plan.extra.append((AABB((xd, yd - 0.8, 0.71), (xd + 0.7, yd + 0.8, 0.75)), wood))
     plan.extra.append((AABB((xd, yd - 0.8, 0.05), (xd + 0.03, yd + 0.8, 0.71)), wood))
     if rng.random() < 0.4:
-        plan.others.append(_distractor(rng, duration, amb, 10.0))
+        plan.others.append(_distractor(rng, duration, amb, room))
     return _assemble(
         "occlusion",
         plan,
@@ -446,25 +500,28 @@ def _occlusion(rng: np.random.Generator, duration: float) -> ScenarioSpec:
 
 
 def _exit_reenter(rng: np.random.Generator, duration: float) -> ScenarioSpec:
-    kind, amb = _common(rng)
+    room, amb = _common(rng, "classroom" if rng.random() < 0.6 else "lab")
     speed = float(rng.uniform(0.9, 1.4))
-    depth = float(rng.uniform(3.0, 6.0))
-    out = depth * np.tan(np.deg2rad(38)) + 0.6
+    # Leave towards the wider side of the room, at a range from which that wall is out of view.
+    side = 1 if room.y_hi > -room.y_lo else -1
+    wall = room.y_hi if side > 0 else -room.y_lo
+    depth = float(rng.uniform(2.5, min(6.0, (wall - 0.3) / np.tan(np.deg2rad(30)))))
+    out = min(depth * np.tan(np.deg2rad(27)) + 0.5, wall)  # just out of the ±25° view
     pts: list[np.ndarray] = [np.array([depth, 0.0])]
-    side = 1 if rng.random() < 0.5 else -1
     for _ in range(int(duration / 3) + 3):
         pts.append(np.array([depth + float(rng.uniform(-0.5, 0.5)), side * out]))
         pts.append(pts[-1].copy())  # a pause out of view (duplicated point; see pause below)
-        pts.append(_visible_point(rng, depth - 0.5, depth + 0.5, -2.0, 2.0))
-        side = -side if rng.random() < 0.5 else side
+        # Back in view for a while before the next exit.
+        for _ in range(int(rng.integers(2, 4))):
+            pts.append(_visible_point(rng, depth - 0.5, depth + 0.5, room.y_lo, room.y_hi))
     wp = _walk_through(pts, speed, rng, 0.0)
-    # Waiting out of view: stretch every out-of-view stop to 1–2.5 s.
+    # Waiting out of view: stretch every out-of-view stop by 0.5–1.5 s.
     for i in range(1, len(wp)):
         if np.allclose(wp[i, 1:], wp[i - 1, 1:]):
-            wp[i:, 0] += float(rng.uniform(1.0, 2.5))
-    plan = _Plan(kind, amb, (random_person(rng, amb), Trajectory(_extend(wp, duration + 1))))
+            wp[i:, 0] += float(rng.uniform(0.5, 1.5))
+    plan = _Plan(room, amb, (random_person(rng, amb), Trajectory(_extend(wp, duration + 1))))
     if rng.random() < 0.5:
-        plan.others.append(_distractor(rng, duration, amb, 10.0))
+        plan.others.append(_distractor(rng, duration, amb, room))
     return _assemble(
         "exit_reenter",
         plan,
@@ -497,24 +554,22 @@ def _follow(target: Trajectory, duration: float, keep_m: float, v_max: float) ->
 
 def _ego_motion(rng: np.random.Generator, duration: float) -> ScenarioSpec:
     kind = "corridor" if rng.random() < 0.6 else "classroom"
-    amb = float(rng.uniform(19.0, 24.0))
     speed = float(rng.uniform(0.7, 1.1))
     length = max(20.0, duration * speed + 8.0) if kind == "corridor" else 12.5
+    room, amb = _common(rng, kind, length)
     # The target leads the robot down the room with lateral weaving.
-    pts = [np.array([2.5, 0.0])]
-    span = 0.5 if kind == "corridor" else 2.5
+    pts = [np.array([2.5, float(np.clip(0.0, room.y_lo, room.y_hi))])]
+    y_lo, y_hi = max(room.y_lo, -2.5), min(room.y_hi, 2.5)
     while len(pts) < 60:
         last = pts[-1]
         nx = last[0] + float(rng.uniform(1.5, 3.0))
-        if nx > length - 2.0:
+        if nx > room.x_hi - 1.0:
             nx = float(rng.uniform(3.0, 5.0))  # turn round and come back
-        pts.append(np.array([nx, float(rng.uniform(-span, span))]))
+        pts.append(np.array([nx, float(rng.uniform(y_lo, y_hi))]))
     wp = _walk_through(pts, speed, rng, 0.15)
     traj = Trajectory(_extend(wp, duration + 1))
     robot = _follow(traj, duration + 1.0, float(rng.uniform(2.0, 3.0)), 1.0)
-    plan = _Plan(
-        kind, amb, (random_person(rng, amb), traj), robot=robot, length_m=length, clutter=0.4
-    )
+    plan = _Plan(room, amb, (random_person(rng, amb), traj), robot=robot, clutter=0.4)
     return _assemble(
         "ego_motion",
         plan,
@@ -563,7 +618,9 @@ SCENARIOS: dict[str, Scenario] = {
             _occlusion,
         ),
         Scenario(
-            "exit_reenter", "target leaves the field of view, waits, re-enters", _exit_reenter
+            "exit_reenter",
+            "target leaves the field of view sideways, waits, re-enters",
+            _exit_reenter,
         ),
         Scenario(
             "ego_motion",

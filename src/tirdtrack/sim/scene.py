@@ -19,7 +19,7 @@ import numpy as np
 from .people import Person
 from .raycast import AABB, Capsule, Primitive, RoomShell
 
-__all__ = ["ROOM_KINDS", "Material", "Scene", "build_room"]
+__all__ = ["ROOM_KINDS", "Material", "Scene", "build_room", "finalize", "room_box"]
 
 ROOM_KINDS = ("classroom", "corridor", "lab")
 #: Wave vectors (1/m) of the temperature texture, shared by all surfaces; phases are per object.
@@ -127,6 +127,23 @@ def _heat(
     return Material(name, float(rng.uniform(lo, hi)), eps, refl, 0.4, 0.0, rgb, 0.02)
 
 
+def room_box(
+    kind: str, rng: np.random.Generator, length_m: float | None = None
+) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """Draw a room's extent: ``(lo, hi)`` corners, metres, robot near the origin facing +x."""
+    if kind not in ROOM_KINDS:
+        raise ValueError(f"room kind {kind!r}: expected one of {ROOM_KINDS}")
+    height = float(rng.uniform(2.7, 3.3))
+    if kind == "corridor":
+        width = float(rng.uniform(2.4, 3.4))
+        length = length_m or float(rng.uniform(16.0, 25.0))
+    else:
+        width = float(rng.uniform(6.5, 9.5))
+        length = length_m or float(rng.uniform(9.0, 13.0))
+    y0 = -width * float(rng.uniform(0.35, 0.65))
+    return (-1.5, y0, 0.0), (length, y0 + width, height)
+
+
 def build_room(
     kind: str,
     rng: np.random.Generator,
@@ -134,6 +151,7 @@ def build_room(
     keep_clear_xy: np.ndarray,
     *,
     length_m: float | None = None,
+    box: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None,
     clutter: float = 0.5,
     heat_sources: float = 0.5,
 ) -> Scene:
@@ -145,21 +163,17 @@ def build_room(
         ambient_c: air / reflected temperature, °C.
         keep_clear_xy: ``(K, 2)`` floor points (paths, robot) furniture must stay away from.
         length_m: room extent in +x ahead of the robot (default by kind).
+        box: the room's ``(lo, hi)`` corners if already drawn (:func:`room_box`), so that paths
+            can be planned inside it first.
         clutter: 0..1, how much furniture.
         heat_sources: 0..1, how many hot objects (radiators, monitors, laptops, pipes, warm seats).
     """
     if kind not in ROOM_KINDS:
         raise ValueError(f"room kind {kind!r}: expected one of {ROOM_KINDS}")
-    height = float(rng.uniform(2.7, 3.3))
-    if kind == "corridor":
-        width = float(rng.uniform(2.4, 3.4))
-        length = length_m or float(rng.uniform(16.0, 25.0))
-    else:
-        width = float(rng.uniform(6.5, 9.5))
-        length = length_m or float(rng.uniform(9.0, 13.0))
-    y0 = -width * float(rng.uniform(0.35, 0.65))
-    lo = (-1.5, y0, 0.0)
-    hi = (length, y0 + width, height)
+    if box is None:
+        box = room_box(kind, rng, length_m)
+    lo, hi = tuple(box[0]), tuple(box[1])
+    y0, width, length, height = lo[1], hi[1] - lo[1], hi[0], hi[2]
     a = ambient_c
     wall_rgb = tuple(float(c) for c in rng.uniform(0.55, 0.9, 3))
     walls = tuple(
