@@ -113,9 +113,9 @@ class HotBlob(Tracker):
     def _image(self, frame: Frame) -> np.ndarray:
         if frame.tir is None:
             raise ValueError(f"hotblob: frame {frame.index} has no thermal image")
-        img = frame.tir.astype(np.float32)
+        img: np.ndarray = frame.tir.astype(np.float32)
         if img.ndim == 3:  # AGC video stored as 3 equal channels
-            img = img.mean(axis=2)
+            img = img.mean(axis=2, dtype=np.float32)
         if self.blur_px > 0:
             img = cv2.GaussianBlur(img, (0, 0), self.blur_px)
         return img
@@ -148,7 +148,9 @@ class HotBlob(Tracker):
         # as little of the ring as possible (a person never fills the box; clutter fills the ring)
         inner_v = inner.ravel()
         ring_v = ring[mask] if mask.any() else img.ravel()
-        levels = np.unique(np.percentile(inner_v, np.linspace(5, 95, 37))) if inner.size else []
+        levels = (
+            np.unique(np.percentile(inner_v, np.linspace(5, 95, 37))) if inner.size else np.zeros(0)
+        )
         if len(levels) == 0:
             self._level = float(np.median(img))
             return

@@ -53,7 +53,7 @@ def _net(spec: TrackerSpec) -> Tracker:
 
     net, cfg = load_checkpoint(path)
     defaults = TrackConfig()
-    opts = {
+    opts: dict[str, Any] = {
         "update_interval": defaults.update_interval,
         "update_threshold": defaults.update_threshold,
         "lost_threshold": defaults.lost_threshold,

@@ -89,6 +89,10 @@ class RunSummary:
         return self.frames / self.seconds if self.seconds > 0 else math.nan
 
 
+def _seconds(res: SequenceResult) -> float:
+    return float(np.sum(res.time_s)) if res.time_s is not None else 0.0
+
+
 # worker-process state: the tracker is built once per worker, not once per sequence
 _WORKER_TRACKER: Tracker | None = None
 
@@ -108,7 +112,7 @@ def _worker_run(seq_path: str, out_dir: str) -> tuple[str, int, float]:
     seq = open_sequence(seq_path)
     res = track_sequence(_WORKER_TRACKER, seq)
     write_results(out_dir, seq.name, res)
-    return seq.name, len(seq), float(res.time_s.sum())
+    return seq.name, len(seq), _seconds(res)
 
 
 def run_dataset(
@@ -152,8 +156,8 @@ def run_dataset(
                 write_results(out, seq.name, res)
                 summary.tracked.append(seq.name)
                 summary.frames += len(seq)
-                summary.seconds += float(res.time_s.sum())
-                log.info("%s: %d frames, %.1f fps", seq.name, len(seq), len(seq) / res.time_s.sum())
+                summary.seconds += _seconds(res)
+                log.info("%s: %d frames, %.1f s in the tracker", seq.name, len(seq), _seconds(res))
         else:
             missing = [s.name for s in todo if not s.path]
             if missing:
