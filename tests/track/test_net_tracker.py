@@ -133,3 +133,21 @@ def test_registry_errors(tmp_path: Path) -> None:
         build_tracker(TrackerSpec("net"))
     with pytest.raises(ValueError, match="bad options"):
         build_tracker(TrackerSpec("hotblob", options={"colour": 1}))
+
+
+@pytest.mark.gpu
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
+def test_device_is_injected_and_cuda_matches_cpu() -> None:
+    cfg = tiny_config()
+    torch.manual_seed(0)
+    net = build_model(cfg)
+    seq = blob_sequence(6)
+    # full fp32 on the GPU too, so the two devices differ only by summation order
+    torch.backends.cudnn.allow_tf32 = False
+    torch.backends.cuda.matmul.allow_tf32 = False
+    boxes = {}
+    for device in ("cpu", "cuda:0"):
+        tracker = NetTracker(net, cfg.encoding, device, lost_threshold=0.0)
+        assert next(tracker.net.parameters()).device.type == torch.device(device).type
+        boxes[device] = track_sequence(tracker, seq).boxes_xywh
+    np.testing.assert_allclose(boxes["cuda:0"], boxes["cpu"], atol=0.5)
