@@ -360,9 +360,9 @@ def write_bag(
         msgs.append((int(t_ns), "image", msg))
     msgs.sort(key=lambda m: m[0])
     if ros_version == 1:
-        from rosbags.rosbag1 import Writer
+        from rosbags.rosbag1 import Writer as Writer1
 
-        with Writer(path) as w:
+        with Writer1(path) as w:
             conns = {}
             if clouds:
                 conns["cloud"] = w.add_connection(lidar_topic, PC2, typestore=ts)
@@ -371,15 +371,16 @@ def write_bag(
             for t, kind, msg in msgs:
                 w.write(conns[kind], t, ts.serialize_ros1(msg, conns[kind].msgtype))
     else:
-        from rosbags.rosbag2 import StoragePlugin, Writer
+        from rosbags.rosbag2 import StoragePlugin
+        from rosbags.rosbag2 import Writer as Writer2
 
         plugin = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}[storage]
-        with Writer(path, version=8, storage_plugin=plugin) as w:
+        with Writer2(path, version=8, storage_plugin=plugin) as w2:
             conns = {}
             if clouds:
-                conns["cloud"] = w.add_connection(lidar_topic, PC2, typestore=ts)
+                conns["cloud"] = w2.add_connection(lidar_topic, PC2, typestore=ts)
             if images:
-                conns["image"] = w.add_connection(image_topic, IMAGE, typestore=ts)
+                conns["image"] = w2.add_connection(image_topic, IMAGE, typestore=ts)
             for t, kind, msg in msgs:
-                w.write(conns[kind], t, ts.serialize_cdr(msg, conns[kind].msgtype))
+                w2.write(conns[kind], t, ts.serialize_cdr(msg, conns[kind].msgtype))
     return path
