@@ -5,6 +5,9 @@ data:
   train: [{path: cache/sim/train, sim_suite: train}]
   val: [{path: cache/sim/val, sim_suite: val}]
   max_gap: 100
+  # STARK's centre jitter 4.5 belongs to search factor 5 (target centre always inside the crop);
+  # scaled to this family's factor 4 so jittered targets do not fall out of the search crop
+  search_jitter: {center: 3.6, scale: 0.5}
   num_workers: 1
 train:
   epochs: 30

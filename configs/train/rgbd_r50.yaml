@@ -5,3 +5,6 @@ name: rgbd_r50
 model:
   name: rgbd_r50
   modalities: [rgb, depth]
+data:
+  train: [{path: cache/sim/train_rgb, sim_suite: train, sim_rgb: lit}]
+  val: [{path: cache/sim/val_rgb, sim_suite: val, sim_rgb: lit}]

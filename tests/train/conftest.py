@@ -29,6 +29,7 @@ TINY = (
     "train.epochs=1",
     "train.warmup_epochs=0",
     "train.val_samples=2",
+    "train.val_ao_sequences=1",
     "train.progress=false",
     "train.tensorboard=false",
     "data.num_workers=0",

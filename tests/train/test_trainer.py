@@ -39,11 +39,12 @@ def test_one_iteration_smoke(name: str, tmp_path: Path, tiny, sim_generator) -> 
     cfg = load_config(CONFIGS / name, list(tiny))
     res = train(cfg, out=tmp_path / "runs", base_dir=tmp_path, sim_generator=sim_generator)
     assert res.epochs_done == 1 and res.final_checkpoint is not None
-    assert (tmp_path / "cache" / "sim" / "train" / "list.txt").is_file()  # cache was generated
+    assert list((tmp_path / "cache" / "sim").glob("train*/list.txt"))  # cache was generated
     row = res.history[-1]
     key = "train/score" if cfg.train.stage == "score" else "train/giou"
     assert torch.isfinite(torch.tensor(row[key]))
     assert "val/iou" in row and 0.0 <= row["val/iou"] <= 1.0
+    assert 0.0 <= row["val/ao"] <= 1.0 and 0.0 <= row["val/sr50"] <= 1.0
     assert load_config(res.run_dir / "config.yaml") == cfg
     ckpt = read_checkpoint(res.final_checkpoint)
     assert ckpt["config"]["name"] == cfg.name
@@ -127,3 +128,28 @@ def test_init_from_checkpoint_and_kind_check(tmp_path: Path, tiny, sim_generator
             base_dir=tmp_path,
             sim_generator=sim_generator,
         )
+
+
+def test_learning_curves_png(tmp_path: Path) -> None:
+    from tirdtrack.train import plot_learning_curves, read_metrics
+
+    for name, n in (("p1", 3), ("p2", 2)):
+        d = tmp_path / name
+        d.mkdir()
+        rows = [
+            {
+                "epoch": e + 1,
+                "train/total": 2.0 / (e + 1),
+                "train/giou": 0.5,
+                "val/iou": 0.1 * e,
+                "val/ao": 0.2,
+            }
+            for e in range(n)
+        ]
+        (d / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    assert len(read_metrics(tmp_path / "p1")) == 3
+    out = plot_learning_curves([tmp_path / "p1", tmp_path / "p2"], tmp_path / "c.png")
+    assert out.stat().st_size > 5000 and out.read_bytes()[:4] == b"\x89PNG"
+    (tmp_path / "p1" / "metrics.jsonl").write_text("{bad\n")
+    with pytest.raises(ValueError, match="line 1"):
+        read_metrics(tmp_path / "p1")

@@ -162,7 +162,7 @@ def _check_keys(cls: type, data: Mapping[str, Any], source: str, prefix: str = "
         dotted = f"{prefix}{key}"
         if key not in names:
             raise ConfigError(
-                _unknown_key_message(str(key), names, f"{source}: {prefix or '<top>'}")
+                _unknown_key_message(str(key), names, f"{source}: {prefix.rstrip('.') or '<top>'}")
             )
         sub = _dataclass_in(hints[key])
         if sub is not None and isinstance(value, Mapping):

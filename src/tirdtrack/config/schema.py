@@ -134,6 +134,10 @@ class TrainConfig:
         num_threads: torch intra-op threads of each process (0 = torch's default); on a small
             shared CPU 1 thread per process is often fastest.
         checkpoint_every, val_every: in epochs; 0 disables (a final checkpoint is always written).
+        val_samples: validation pairs for the crop-level IoU (``val/iou``).
+        val_ao: also run the real tracker (``tirdtrack.track.NetTracker`` with the ``track``
+            section) over the validation sequences and report GOT-10k AO / SR@0.5 (``val/ao``).
+        val_ao_sequences: how many validation sequences the tracker runs on (0 = all).
         init_parts: what ``--init thermal:``/``stark:`` copies (``tirdtrack.models.transfer``
             parts; the paper's transfer: backbones into every stream, transformer and heads).
     """
@@ -162,6 +166,8 @@ class TrainConfig:
     keep_last: int = 3
     val_every: int = 10
     val_samples: int = 500
+    val_ao: bool = True
+    val_ao_sequences: int = 0
     log_every: int = 20
     progress: bool = True
     tensorboard: bool = True

@@ -5,6 +5,7 @@ tests and for other loops: ``Objective``, ``build_optimizer`` / ``param_groups``
 ``build_scheduler`` / ``lr_factor``, ``Trainer``.
 """
 
+from .curves import plot_learning_curves, read_metrics
 from .objective import Objective, gt_xyxy_clamped
 from .optim import build_optimizer, check_param_groups, freeze_for_stage, param_groups
 from .run import INIT_KINDS, apply_init, parse_init, setup_distributed, train
@@ -36,6 +37,8 @@ __all__ = [
     "make_run_dir",
     "param_groups",
     "parse_init",
+    "plot_learning_curves",
+    "read_metrics",
     "setup_distributed",
     "train",
     "write_resolved_config",

@@ -189,6 +189,7 @@ def train(
         negative_prob=negative,
     )
     val_set = None
+    val_sequences: list = []
     if cfg.data.val:
         vd, vw = load_datasets(cfg.data.val, modalities, base, sim_generator)
         val_set = build_pair_dataset(
@@ -203,6 +204,7 @@ def train(
             train=False,
             negative_prob=negative,
         )
+        val_sequences = [s for d in vd for s in d]
     if info.distributed and info.is_main:
         dist.barrier()
     # the run directory is created only once everything that can fail on bad input has passed
@@ -214,7 +216,7 @@ def train(
             write_resolved_config(run_dir, cfg)
         if init is not None and resume is None:
             log.info(init_summary)
-        trainer = Trainer(cfg, model, train_set, val_set, run_dir, device, info)
+        trainer = Trainer(cfg, model, train_set, val_set, run_dir, device, info, val_sequences)
         if resume is not None:
             trainer.resume(ckpt)  # type: ignore[arg-type]
         log.info(

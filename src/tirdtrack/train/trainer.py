@@ -38,6 +38,7 @@ from torch import nn
 from tirdtrack.config.loader import dump_config
 from tirdtrack.config.schema import ExperimentConfig
 from tirdtrack.core.boxes import torch_box_iou
+from tirdtrack.core.sequence import Sequence
 from tirdtrack.data.loader import build_loader
 from tirdtrack.data.pairs import PairDataset
 
@@ -171,6 +172,7 @@ class Trainer:
         run_dir: where checkpoints and logs go (shared by all processes).
         device: this process's device.
         dist_info: rank and world size; ``torch.distributed`` must be initialised when > 1.
+        val_sequences: whole validation sequences for the tracker-level AO (``train.val_ao``).
     """
 
     def __init__(
@@ -182,8 +184,10 @@ class Trainer:
         run_dir: Path,
         device: torch.device,
         dist_info: DistInfo | None = None,
+        val_sequences: list[Sequence] | None = None,
     ) -> None:
         self.cfg = cfg
+        self.val_sequences = list(val_sequences or [])
         self.tcfg = cfg.train
         self.dist = dist_info or DistInfo()
         self.device = device
@@ -416,6 +420,59 @@ class Trainer:
             res["val/score_acc"] = acc_sum / n_all
         return res
 
+    @torch.no_grad()
+    def validate_ao(self) -> dict[str, float]:
+        """GOT-10k AO and SR@0.5 of the real tracker on the validation sequences.
+
+        Each process tracks its share of the sequences (``rank::world``); the IoUs are pooled
+        over all frames of all sequences, as GOT-10k does.
+        """
+        from tirdtrack.eval.metrics import SequenceRun, ao_ious
+        from tirdtrack.track.net_tracker import NetTracker
+        from tirdtrack.track.runner import track_sequence
+
+        seqs = self.val_sequences
+        if self.tcfg.val_ao_sequences > 0:
+            seqs = seqs[: self.tcfg.val_ao_sequences]
+        if not seqs:
+            return {}
+        tc = self.cfg.track
+        tracker = NetTracker(
+            self.model,
+            self.cfg.model.encoding,
+            self.device,
+            update_interval=tc.update_interval,
+            update_threshold=tc.update_threshold,
+            lost_threshold=tc.lost_threshold,
+            widen_factor=tc.widen_factor,
+            max_search_factor=tc.max_search_factor,
+            clip_margin_px=tc.clip_margin_px,
+        )
+        total, count, hits = 0.0, 0.0, 0.0
+        for seq in seqs[self.dist.rank :: self.dist.world_size]:
+            res = track_sequence(tracker, seq)
+            run = SequenceRun(
+                seq.name,
+                seq.gt_xywh,
+                res.boxes_xywh,
+                seq.meta.width,
+                seq.meta.height,
+                res.confidence,
+            )
+            ious = ao_ious(run)
+            total += float(ious.sum())
+            count += float(len(ious))
+            hits += float((ious > 0.5).sum())
+        t = torch.tensor([total, count, hits], dtype=torch.float64)
+        if self.dist.distributed:
+            t = t.to(self.device)
+            dist.all_reduce(t)
+            t = t.cpu()
+        total, count, hits = t.tolist()
+        if not count:
+            return {}
+        return {"val/ao": total / count, "val/sr50": hits / count}
+
     # -- the loop --------------------------------------------------------------------------------
     def fit(self, until_epoch: int | None = None) -> TrainResult:
         """Train from ``self.epoch`` to ``train.epochs`` (or stop after ``until_epoch``)."""
@@ -433,6 +490,8 @@ class Trainer:
                     (every > 0 and self.epoch % every == 0) or self.epoch == self.tcfg.epochs
                 ):
                     row.update(self.validate())
+                    if self.tcfg.val_ao:
+                        row.update(self.validate_ao())
                 self.history.append(row)
                 self._log_epoch(row)
                 every = self.tcfg.checkpoint_every
