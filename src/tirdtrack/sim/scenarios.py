@@ -375,14 +375,14 @@ def _crossing(rng: np.random.Generator, duration: float) -> ScenarioSpec:
     )
     d1 = float(rng.uniform(3.5, 6.5))
     d2 = d1 + float(rng.choice([-1.0, 1.0])) * float(rng.uniform(1.5, 3.0))
-    d2 = float(np.clip(d2, 2.0, 9.5))
+    d2 = float(np.clip(d2, 2.0, min(9.5, room.x_hi)))
     speed = float(rng.uniform(0.8, 1.3))
     wp = _wander(rng, duration, d1 - 0.5, d1 + 0.5, room.y_lo, room.y_hi, speed * 0.8, 0.3)
     # The twin crosses the view laterally, back and forth, timed to pass the target.
     half = d2 * np.tan(np.deg2rad(32)) + 0.5
     s2 = float(rng.uniform(0.9, 1.4))
     pts = [
-        np.array([d2, -half if i % 2 == 0 else half])
+        np.array([d2, max(-half, room.y_lo) if i % 2 == 0 else min(half, room.y_hi)])
         for i in range(int(duration * s2 / 2 / half) + 3)
     ]
     wp2 = _walk_through(pts, s2, rng, 0.5, t0=-float(rng.uniform(0.0, 2 * half / s2)))

@@ -1,0 +1,67 @@
+"""Scenarios and suites: balance, seeds, people inside the room and clear of furniture."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from tirdtrack.sim.raycast import AABB
+from tirdtrack.sim.scenarios import SCENARIOS, build_scenario, sequence_seed, suite_plan
+
+
+def test_suite_is_balanced_and_deterministic() -> None:
+    plan = suite_plan("train", 3, 18)
+    assert Counter(s for _, s, _ in plan) == {name: 2 for name in SCENARIOS}
+    assert plan == suite_plan("train", 3, 18)
+    assert [n for n, _, _ in plan][:2] != [n for n, _, _ in suite_plan("train", 4, 18)][:2] or (
+        [s for _, _, s in plan] != [s for _, _, s in suite_plan("train", 4, 18)]
+    )
+    assert all(name.startswith("train_") and name.endswith(scn) for name, scn, _ in plan)
+
+
+def test_suites_never_share_a_seed() -> None:
+    seeds = {s: {sequence_seed(s, 0, i) for i in range(300)} for s in ("train", "val", "test")}
+    assert all(len(v) == 300 for v in seeds.values())
+    assert not seeds["train"] & seeds["val"]
+    assert not seeds["train"] & seeds["test"]
+    assert not seeds["val"] & seeds["test"]
+    with pytest.raises(ValueError, match="suite"):
+        sequence_seed("holdout", 0, 0)
+
+
+def test_unknown_scenario_is_rejected() -> None:
+    with pytest.raises(ValueError, match="moonwalk"):
+        build_scenario("moonwalk", 0, 1.0)
+
+
+@pytest.mark.parametrize("name", list(SCENARIOS))
+def test_people_stay_in_the_room_and_clear_of_furniture(name: str) -> None:
+    for seed in (0, 1, 2):
+        spec = build_scenario(name, seed, 10.0)
+        lo, hi = spec.scene.room.lo, spec.scene.room.hi
+        boxes = [
+            p
+            for p, m in spec.scene.objects
+            if isinstance(p, AABB) and m.name != "seat" and p.lo[2] < 1.0
+        ]  # floor-standing things a walker could run into
+        for person in spec.scene.people:
+            for t in np.arange(0.0, 10.0, 0.1):
+                pose = person.trajectory.pose(float(t))
+                assert lo[0] + 0.3 < pose.x < hi[0] - 0.3, (name, seed, t)
+                assert lo[1] + 0.3 < pose.y < hi[1] - 0.3, (name, seed, t)
+                if pose.sit > 0:
+                    continue
+                for b in boxes:
+                    inside = b.lo[0] < pose.x < b.hi[0] and b.lo[1] < pose.y < b.hi[1]
+                    assert not inside, (name, seed, t, b)
+    assert spec.tags and spec.params["room"] == spec.scene.kind
+
+
+def test_low_contrast_is_a_warm_room_with_insulated_clothing() -> None:
+    spec = build_scenario("low_contrast", 5, 2.0)
+    t = spec.target.spec
+    assert 29.5 <= spec.scene.ambient_c <= 31.5
+    assert t.upper_c - spec.scene.ambient_c < 1.5
+    assert spec.contrast_k[1] <= 3.0
