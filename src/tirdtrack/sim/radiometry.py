@@ -61,7 +61,8 @@ def band_radiance(temp_c: np.ndarray | float) -> np.ndarray:
 def _inverse_lut(n: int = 1 << 16) -> tuple[float, float, np.ndarray]:
     temps, rad = _lut()
     grid = np.linspace(rad[0], rad[-1], n)
-    return float(rad[0]), float((n - 1) / (rad[-1] - rad[0])), np.interp(grid, rad, temps)
+    table = np.interp(grid, rad, temps).astype(np.float32)
+    return float(rad[0]), float((n - 1) / (rad[-1] - rad[0])), table
 
 
 def radiance_to_temp_c(radiance: np.ndarray) -> np.ndarray:
@@ -71,10 +72,13 @@ def radiance_to_temp_c(radiance: np.ndarray) -> np.ndarray:
     operations, and with 65,536 entries the interpolation error stays below 0.1 mK.
     """
     L0, inv_step, table = _inverse_lut()
-    x = np.clip((np.asarray(radiance, dtype=np.float64) - L0) * inv_step, 0, len(table) - 1.001)
-    i = x.astype(np.int64)
+    # float32 keeps 0.004 of a table step at the top of the range: far below 0.1 mK.
+    x = (np.asarray(radiance, dtype=np.float32) - np.float32(L0)) * np.float32(inv_step)
+    x = np.clip(x, 0, len(table) - 1.001)
+    i = x.astype(np.int32)
     f = x - i
-    return (table[i] * (1 - f) + table[i + 1] * f).astype(np.float32)
+    lo = table[i]
+    return lo + f * (table[i + 1] - lo)
 
 
 def scene_radiance(
