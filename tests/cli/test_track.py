@@ -90,3 +90,48 @@ def test_track_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[s
         ]
     )
     assert code == 2 and "bad options" in capsys.readouterr().err
+
+
+def _tiny_checkpoint(path: Path, tir_mode: str) -> Path:
+    import torch
+
+    from tirdtrack.config.model import (
+        BackboneConfig,
+        HeadConfig,
+        InputEncoding,
+        ModelConfig,
+        TransformerConfig,
+    )
+    from tirdtrack.models import build_model, save_checkpoint
+
+    torch.manual_seed(0)
+    cfg = ModelConfig(
+        name="tiny_t",
+        modalities=("tir",),
+        template_size=32,
+        search_size=64,
+        backbone=BackboneConfig("resnet18", ("all",), True),
+        transformer=TransformerConfig(32, 2, 1, 1, 64, 0.0),
+        head=HeadConfig(channels=16, score_head=True),
+        encoding=InputEncoding(tir_mode=tir_mode),
+    )
+    return save_checkpoint(path, build_model(cfg), cfg, {})
+
+
+@pytest.mark.slow
+def test_track_with_a_checkpoint(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import torch
+
+    torch.set_num_threads(1)  # the test machine is shared; one thread is faster there
+    data = _dataset(tmp_path / "data")
+    ckpt = _tiny_checkpoint(tmp_path / "agc.pt", "agc")
+    out = tmp_path / "net"
+    args = ["track", "--model", str(ckpt), "--dataset", str(data), "--out", str(out)]
+    assert main([*args, "--no-progress", "--opt", "lost_threshold=0"]) == 0
+    boxes = read_results(out, "s1", n_frames=N).boxes_xywh
+    assert np.all(np.isfinite(boxes)) and np.all(boxes[:, 0] + boxes[:, 2] <= W)
+    # a model that expects raw counts refuses 8-bit AGC frames with a clear message
+    raw = _tiny_checkpoint(tmp_path / "raw.pt", "range")
+    args = ["track", "--model", str(raw), "--dataset", str(data), "--out", str(tmp_path / "x")]
+    assert main([*args, "--no-progress"]) == EXIT_BAD_INPUT
+    assert "needs raw counts but the frames are 8-bit AGC" in capsys.readouterr().err
