@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from tirdtrack.core.modality import (
     InputEncoding,
@@ -92,3 +94,12 @@ def test_dispatch_channels_and_validation() -> None:
         InputEncoding(tir_mode="minmax")
     with pytest.raises(ValueError, match="depth_min_m"):
         InputEncoding(depth_min_m=5.0, depth_max_m=1.0)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.floats(0.01, 200.0), min_size=2, max_size=16))
+def test_depth_nearer_is_never_smaller_and_returns_stay_above_zero(values: list[float]) -> None:
+    d = np.sort(np.asarray(values, np.float32))[None]
+    out = encode_depth(d, 0.5, 10.0)[0, 0, 0].numpy()
+    assert np.all(np.diff(out) <= 0)  # sorted near → far: encoded values never increase
+    assert np.all(out >= 0.1 - 1e-7)  # a real return is always distinguishable from "none" (0)
