@@ -2,11 +2,12 @@
 
 ``HotBlob`` is what a roboticist tries first with a thermal camera: people are warmer than most of
 a room, so threshold the image and follow the warm blob nearest the last box. Made decent rather
-than naive — the threshold is learnt from the first frame (midway between the target's and its
-surroundings' typical values; Otsu or a fixed value on request), blobs come from
-``cv2.connectedComponentsWithStats`` inside a search window around the prediction, candidates are
-gated by size and distance, fragments of one body (head, torso, legs at different temperatures)
-are merged, position follows a constant-velocity prediction and the size is smoothed. When no blob
+than naive — the threshold is learnt from the first frame (the level that best separates the box
+from its surroundings; Otsu or a fixed value on request), blobs come from
+``cv2.connectedComponentsWithStats``, first in a tight window around the prediction (the component
+that overlaps it best), then in a wider window with candidates gated by distance, size and aspect
+ratio; fragments of one body (head, torso, legs at different temperatures) are merged, position
+follows a constant-velocity prediction and the size is smoothed and rate-limited. When no blob
 passes the gates it keeps the predicted box, reports a low score and widens the window until it
 finds the target again. It has no notion of identity: a second warm person or a radiator that
 passes the gates is followed — the learned trackers must beat it there.
@@ -49,9 +50,10 @@ class HotBlob(Tracker):
     """Follow the warm blob nearest the predicted box (see the module docstring).
 
     Args:
-        threshold: ``"init"`` (midway between the target's median and the surroundings' median in
-            the first frame), ``"otsu"`` (per frame, inside the search window) or a number in the
-            frame's raw units (counts, or 0–255 for AGC video).
+        threshold: ``"init"`` (learnt in the first frame: of 37 levels between the box's 5th and
+            95th percentile, the one maximising "fraction of the box above" minus "fraction of a
+            ring around the box above"), ``"otsu"`` (per frame, inside the search window) or a
+            number in the frame's raw units (counts, or 0–255 for AGC video).
         search_factor: search window side as a multiple of ``max(w, h)`` of the prediction.
         widen: window growth per consecutive lost frame (until the whole image).
         max_scale_change: a blob's area may differ from the smoothed area by this factor at most.
