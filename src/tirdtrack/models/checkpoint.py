@@ -17,6 +17,7 @@ safetensors with the model config as JSON beside it (``<name>.json``) and in the
 from __future__ import annotations
 
 import dataclasses
+import enum
 import json
 import os
 import pickle
@@ -58,13 +59,18 @@ def versions() -> dict[str, str]:
 
 
 def _plain(value: Any) -> Any:
-    """A config (dataclass tree) as plain containers; anything else unchanged."""
+    """A config (dataclass tree) as plain containers (enums → values, paths → str), so the
+    checkpoint stays ``weights_only``-loadable; anything else unchanged."""
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, enum.Enum):
+        return _plain(value.value)
+    if isinstance(value, Path):
+        return str(value)
     if isinstance(value, tuple | list):
         return [_plain(v) for v in value]
     if isinstance(value, Mapping):
-        return {k: _plain(v) for k, v in value.items()}
+        return {str(k): _plain(v) for k, v in value.items()}
     return value
 
 
