@@ -118,6 +118,7 @@ def ao_sr(
     if not scored:
         nan_sr = {t: math.nan for t in thr}
         return math.nan, nan_sr, math.nan, dict(nan_sr)
+    # GOT-10k concatenates IoUs of all sequences: long sequences weigh more than short ones
     pooled = np.concatenate(scored)
     ao = float(np.mean(pooled))
     sr = {t: float(np.mean(pooled > t)) for t in thr}
@@ -222,6 +223,7 @@ def lt_pr_re_curves(
     ov, conf = ov[ok], conf[ok]
     order = np.argsort(-conf, kind="stable")
     csum = np.concatenate([[0.0], np.cumsum(ov[order])])
+    # frames passing τ are the first k of the descending order (ties all pass: ">=")
     k = len(conf) - np.searchsorted(np.sort(conf), thresholds, side="left")
     total = csum[k]
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -370,6 +372,7 @@ def score_tracker(
     )
 
     lt = [lt_inputs(r, protocol) for r in runs]
+    # one threshold set per tracker, from all its confidences over the dataset (VOT _Thresholds)
     thr = lt_thresholds(np.concatenate([c for _, c, _ in lt]), protocol.lt_resolution)
     curves = [lt_pr_re_curves(o, c, nv, thr) for o, c, nv in lt if nv > 0]
     if curves:

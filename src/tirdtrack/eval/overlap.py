@@ -129,6 +129,8 @@ def iou_vot_raster(
     )
     # VOT: a union box with no extent on either axis counts as "both empty" → overlap 1.
     degenerate_union = (union[:, 0] >= union[:, 2]) | (union[:, 1] >= union[:, 3])
+    # the raster window: the union box cut to the image; a window one pixel thin on either axis
+    # is "outside" for VOT (overlap 0), even if both regions have pixels there
     rb0 = np.maximum(0.0, union[:, 0])
     rb1 = np.maximum(0.0, union[:, 1])
     rb2 = np.minimum(width - 1.0, union[:, 2])
@@ -152,6 +154,7 @@ def iou_vot_raster(
     inter = ix * iy
     uni = area_p + area_g - inter
     iou = np.where(uni > 0, inter / np.where(uni > 0, uni, 1.0), 0.0)
+    # order matters: VOT tests the degenerate union first, then the window, then counts pixels
     iou = np.where(outside, 0.0, iou)
     return np.where(degenerate_union, 1.0, iou)
 

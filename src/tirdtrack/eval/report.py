@@ -109,6 +109,7 @@ def evaluate_results(
     report = Report(protocol, dataset, {n: score_tracker(r, protocol) for n, r in all_runs.items()})
     tags = sorted({t for s in sequences for t in s.meta.tags})
     for tag in tags:
+        # a sequence carries several tags, so the subsets overlap; each is scored on its own
         report.tag_counts[tag] = sum(tag in s.meta.tags for s in sequences)
         report.by_tag[tag] = {
             n: score_tracker([r for r in runs if tag in r.tags], protocol)

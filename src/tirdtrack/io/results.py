@@ -122,6 +122,7 @@ def write_results(results_dir: str | Path, seq_name: str, result: SequenceResult
         b = bearing if bearing is not None else np.full(n, np.nan)
         lines = [f"{_fmt(float(x))},{_fmt(float(y))}" for x, y in zip(r, b, strict=True)]
         _atomic_write(paths["range"], lines)
+    # the box file last: its presence with N lines is what marks the sequence as finished
     _atomic_write(paths["boxes"], [",".join(_fmt(float(v)) for v in row) for row in boxes])
     return paths["boxes"]
 
@@ -159,7 +160,7 @@ def _parse(path: Path, n_frames: int | None, width: int, empty: float | None) ->
     for i, line in enumerate(lines):
         parts = [p for p in _SPLIT_RE.split(line.strip()) if p]
         if not parts and empty is not None:
-            out[i] = empty
+            out[i] = empty  # VOT leaves the initialisation frame's confidence empty
             continue
         if len(parts) != width:
             raise DatasetError(

@@ -140,6 +140,8 @@ class NetTracker(Tracker):
             # a diverged network must never leak NaN into results: treat as lost
             score, box = 0.0, self._state.copy()
         box = clip_box_margin(box, width, height, self._margin())
+        # a low score means the box is probably on a distractor or background: moving the
+        # state there would make the next crop lose the target for good, so hold it
         if score < self.lost_threshold:
             self._lost += 1
             return self._state.copy(), score
@@ -151,6 +153,7 @@ class NetTracker(Tracker):
             and self._frame_id % self.update_interval == 0
             and score > self.update_threshold
         ):
+            # STARK-ST crops the new template around the clipped box it reports
             template, tmask = self._template(frame, box)
             self._cache = self.net.update_template(self._cache, 1, template, tmask)
         return box.copy(), score

@@ -166,6 +166,8 @@ def run_dataset(
                 )
             import os
 
+            # split the cores between workers (torch would give each all of them), and spawn:
+            # forking a process that already holds torch/CUDA state is unsafe
             threads = max(1, (os.cpu_count() or 1) // workers)
             ctx = mp.get_context("spawn")
             with ProcessPoolExecutor(
