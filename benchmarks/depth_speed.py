@@ -1,11 +1,11 @@
 """Time LiDAR → depth for one VLP-16 sweep at 256×192 on one core.
 
-Usage: ``python -m benchmarks.depth_speed [--repeats 300]``. Prints a Markdown table. The sweep is a
+Usage: ``python -m benchmarks.depth_speed [--repeats 100]``. Prints a Markdown table. The sweep is a
 full 360° VLP-16 rotation at 10 Hz (≈29k points, ≈4k of them in the camera's 50° view) from the
 project simulator (``tirdtrack.sim``, a room with the target person), projected with the
 simulator rig's calibration (distortion, 10 cm LiDAR offset). OpenCV and NumPy are held to one
-thread. Each figure is the best of 5 rounds of ``repeats`` calls (least disturbed by other jobs), as
-wall-clock and as process CPU time.
+thread. Each figure is the best of 20 rounds of ``repeats`` calls (least disturbed by other
+jobs), as wall-clock and as process CPU time.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from tirdtrack.convert.completion import (
 from tirdtrack.convert.projection import points_to_depth, project_points
 
 
-def _best(fn, repeats: int, rounds: int = 5) -> tuple[float, float]:
+def _best(fn, repeats: int, rounds: int = 20) -> tuple[float, float]:
     """Best-of-rounds seconds per call: (wall clock, this process's CPU time)."""
     wall = cpu = float("inf")
     for _ in range(rounds):
@@ -42,7 +42,7 @@ def _best(fn, repeats: int, rounds: int = 5) -> tuple[float, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--repeats", type=int, default=300)
+    ap.add_argument("--repeats", type=int, default=100)
     args = ap.parse_args()
     cv2.setNumThreads(1)
     from tirdtrack.sim.scenarios import build_scenario

@@ -127,3 +127,45 @@ def test_parallax_filter_removes_bleeding_background_only() -> None:
     assert np.count_nonzero(filt) == len(raw) - int(occ.sum())
     # Zero baseline: nothing is hidden.
     assert not parallax_occluded(raw, cam, np.zeros(3)).any()
+
+
+def test_parallax_axis_aligned_and_general_kernels_agree() -> None:
+    # The rectangle fast path (baseline along an image axis) and the general segment kernel must
+    # find the same occluders; compare on random scenes against a brute-force reference.
+    from tirdtrack.convert.projection import _ray_kernel, _segment_kernel
+
+    rng = np.random.default_rng(3)
+    img = np.where(rng.random((40, 50)) < 0.3, rng.uniform(1, 20, (40, 50)), np.inf)
+    img = img.astype(np.float32)
+    import cv2
+
+    for direction in (
+        np.array([1.0, 0.0]),
+        np.array([-1.0, 0.0]),
+        np.array([0.0, 1.0]),
+        np.array([0.0, -1.0]),
+    ):
+        for r in (1, 3, 6):
+            k, a = _segment_kernel(direction, r)
+            fast = cv2.erode(img, k, anchor=a, borderType=cv2.BORDER_CONSTANT, borderValue=np.inf)
+            slow = cv2.erode(
+                img, _ray_kernel(direction, r), borderType=cv2.BORDER_CONSTANT, borderValue=np.inf
+            )
+            np.testing.assert_array_equal(fast, slow)
+
+
+def test_parallax_filter_with_oblique_baseline() -> None:
+    # LiDAR to the right and 5 cm below the camera: the general (oblique) kernel is used.
+    cam = PinholeCamera(200.0, 200.0, 127.5, 95.5, 256, 192)
+    T_cam_lidar = RigidTransform(np.eye(3), [0.2, 0.05, 0.0])
+    ang = np.deg2rad(np.arange(-30.0, 30.0, 0.4))
+    dirs = np.stack([np.sin(ang), np.zeros_like(ang), np.cos(ang)], axis=1)
+    x_at_strip = 0.2 + dirs[:, 0] * 4.0 / dirs[:, 2]
+    scale = np.where(np.abs(x_at_strip) <= 0.5, 4.0, 20.0) / dirs[:, 2]
+    pts = dirs * scale[:, None]
+    raw = project_points(pts, cam, T_cam_lidar)
+    fg_cols = raw.cols[raw.depth_m < 5]
+    bleed = (raw.depth_m > 10) & (raw.cols > fg_cols.min()) & (raw.cols < fg_cols.max())
+    assert bleed.sum() >= 2
+    occ = parallax_occluded(raw, cam, T_cam_lidar.t)
+    assert occ[bleed].all() and not occ[raw.depth_m < 5].any()

@@ -222,6 +222,21 @@ def _ray_kernel(direction: np.ndarray, radius: int) -> np.ndarray:
     return k
 
 
+def _segment_kernel(direction: np.ndarray, radius: int) -> tuple[np.ndarray, tuple[int, int]]:
+    """Erosion kernel and anchor for the one-sided segment of :func:`_ray_kernel`.
+
+    A baseline within ~6° of an image axis (the usual side-by-side or stacked mounting) gets a
+    3-wide rectangle anchored at its end, which OpenCV erodes separably, several times faster
+    than the general kernel.
+    """
+    dx, dy = float(direction[0]), float(direction[1])
+    if abs(dy) < 0.1:
+        return np.ones((3, radius + 1), np.uint8), (0 if dx > 0 else radius, 1)
+    if abs(dx) < 0.1:
+        return np.ones((radius + 1, 3), np.uint8), (1, 0 if dy > 0 else radius)
+    return _ray_kernel(direction, radius), (radius, radius)
+
+
 def parallax_occluded(
     proj: ProjectedPoints,
     camera: PinholeCamera,
@@ -261,8 +276,9 @@ def parallax_occluded(
     for r in radii_px:
         if r > r_max + 1:
             break
+        kernel, anchor = _segment_kernel(direction, r)
         near = cv2.erode(
-            img, _ray_kernel(direction, r), borderType=cv2.BORDER_CONSTANT, borderValue=np.inf
+            img, kernel, anchor=anchor, borderType=cv2.BORDER_CONSTANT, borderValue=np.inf
         )[proj.rows, proj.cols]
         with np.errstate(divide="ignore", invalid="ignore"):
             gap_ok = d - near > np.maximum(gap_m, gap_rel * near)
