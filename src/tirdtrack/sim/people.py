@@ -173,7 +173,7 @@ class Trajectory:
     turn_s: float = 0.5
     sit_ramp_s: float = 1.2
     stride_m: float = 1.4
-    _dense: dict = field(init=False, repr=False)
+    _dense: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         wp = np.asarray(self.waypoints, dtype=np.float64).reshape(-1, 3)
@@ -201,7 +201,8 @@ class Trajectory:
         kernel = np.ones(2 * k + 1) / (2 * k + 1)
         smooth = np.convolve(pad, kernel, mode="valid")
         dist = np.concatenate([[0.0], np.cumsum(speed[1:] * dt)])
-        self._dense = {"t": t, "x": x, "y": y, "yaw": smooth, "speed": speed, "dist": dist}
+        # Columns t, x, y, yaw, speed, dist: one search per query interpolates them all.
+        self._dense = np.stack([t, x, y, smooth, speed, dist], axis=1)
 
     @property
     def t_end(self) -> float:
@@ -209,18 +210,20 @@ class Trajectory:
 
     def pose(self, t_s: float) -> Pose:
         d = self._dense
-        tt = d["t"]
+        tt = d[:, 0]
         sit = 0.0
         for a, b in self.sit_intervals:
             r = self.sit_ramp_s
             sit = max(sit, float(np.clip(min((t_s - a) / r, (b - t_s) / r), 0.0, 1.0)))
-        dist = float(np.interp(t_s, tt, d["dist"]))
+        i = int(np.clip(np.searchsorted(tt, t_s) - 1, 0, len(tt) - 2))
+        f = float(np.clip((t_s - tt[i]) / (tt[i + 1] - tt[i]), 0.0, 1.0))
+        _, x, y, yaw, speed, dist = (d[i] * (1 - f) + d[i + 1] * f).tolist()
         return Pose(
-            x=float(np.interp(t_s, tt, d["x"])),
-            y=float(np.interp(t_s, tt, d["y"])),
-            yaw=float(np.interp(t_s, tt, d["yaw"])),
+            x=x,
+            y=y,
+            yaw=yaw,
             phase=2 * np.pi * dist / self.stride_m,
-            speed=float(np.interp(t_s, tt, d["speed"])),
+            speed=speed,
             sit=sit,
         )
 

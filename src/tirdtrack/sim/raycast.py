@@ -37,6 +37,8 @@ _F32 = np.float32
 _NEAR = 1e-3
 #: The 12 edges of a box as pairs of corner indices (corner k has bits x, y, z = k>>2, k>>1, k).
 _EDGES = np.array([(i, i | b) for i in range(8) for b in (1, 2, 4) if not i & b])
+#: Corner k of a box takes lo/hi (0/1) per axis from the bits of k.
+_CORNER_BITS = np.array([[k >> 2 & 1, k >> 1 & 1, k & 1] for k in range(8)])
 
 
 @dataclass
@@ -96,22 +98,22 @@ class RayGrid:
         m = self.margin_m
         lo = np.asarray(lo, dtype=np.float64).reshape(-1, 3) - m
         hi = np.asarray(hi, dtype=np.float64).reshape(-1, 3) + m
-        sel = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
         both = np.stack([lo, hi], axis=1)  # (P, 2, 3)
-        corners = np.stack([both[:, sel[:, a], a] for a in range(3)], axis=-1)  # (P, 8, 3)
-        p = (corners - self.c_panel) @ self.R_panel_world.T
-        z = p[..., 2]
-        front = z > _NEAR
-        # A box partly behind the panel plane: its visible part is bounded by the corners in
-        # front and the points where its 12 edges cross the plane z = _NEAR (convexity).
-        a, b = p[:, _EDGES[:, 0]], p[:, _EDGES[:, 1]]
-        za, zb = a[..., 2], b[..., 2]
-        crosses = (za - _NEAR) * (zb - _NEAR) < 0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            f = np.where(crosses, (_NEAR - za) / (zb - za), 0.0)
-        cross_pts = a + f[..., None] * (b - a)
-        pts = np.concatenate([p, cross_pts], axis=1)
-        ok = np.concatenate([front, crosses], axis=1)
+        corners = np.stack([both[:, _CORNER_BITS[:, a], a] for a in range(3)], axis=-1)
+        p = (corners - self.c_panel) @ self.R_panel_world.T  # (P, 8, 3)
+        front = p[..., 2] > _NEAR
+        pts, ok = p, front
+        partial = front.any(1) & ~front.all(1)
+        if partial.any():
+            # A box partly behind the panel plane: its visible part is bounded by the corners
+            # in front and the points where its 12 edges cross the plane z = _NEAR (convexity).
+            a, b = p[:, _EDGES[:, 0]], p[:, _EDGES[:, 1]]
+            za, zb = a[..., 2], b[..., 2]
+            crosses = (za - _NEAR) * (zb - _NEAR) < 0
+            with np.errstate(divide="ignore", invalid="ignore"):
+                f = np.where(crosses, (_NEAR - za) / (zb - za), 0.0)
+            pts = np.concatenate([p, a + f[..., None] * (b - a)], axis=1)
+            ok = np.concatenate([front, crosses], axis=1)
         zz = np.where(ok, np.maximum(pts[..., 2], _NEAR), 1.0)
         xn = pts[..., 0] / zz
         yn = pts[..., 1] / zz
