@@ -74,3 +74,22 @@ def test_empty_box_and_nan_box_are_invalid() -> None:
     assert not loc.valid and loc.n_support == 0 and math.isnan(loc.range_m)
     assert not localize(np.full(4, np.nan), d, np.eye(3)).valid
     assert not localize(np.array([100.0, 5.0, 10.0, 10.0]), d, np.eye(3)).valid
+
+
+def test_simulated_people_within_10_m() -> None:
+    # Issue 4: median range error <= 0.15 m for people within 10 m on simulated sequences
+    # (benchmarks/localize_accuracy.py runs all scenarios; this is one short sequence).
+    from tirdtrack.sim.scenarios import build_scenario
+    from tirdtrack.sim.simulator import Simulator
+
+    sim = Simulator(build_scenario("approach_recede", 2, 2.0), seed=2)
+    errs = []
+    for i in range(0, 50, 6):
+        f = sim.frame(i)
+        truth = float(np.linalg.norm(f.target_xyz_cam))
+        if not np.all(np.isfinite(f.box_xywh)) or f.visible_fraction < 0.5 or truth > 10:
+            continue
+        loc = localize(f.box_xywh, f.depth_m, sim.camera)
+        errs.append(abs(loc.range_m - truth))
+    assert len(errs) >= 4
+    assert np.median(errs) <= 0.15
