@@ -1,1 +1,17 @@
-"""tirdtrack.sim."""
+"""tirdtrack.sim: the TIR-D simulator (thermal camera + Velodyne VLP-16 on an indoor robot).
+
+Modules, from the bottom up (``docs/simulator.md`` describes the models and outputs):
+
+- ``raycast``: vectorised analytic ray casting (boxes, room shell, capsules, ellipsoids) with
+  bounding-box culling on a ray grid;
+- ``radiometry``: band radiance, the microbolometer model (raw counts) and the AGC video;
+- ``people``: articulated walkers, trajectories, gait, turning, sitting;
+- ``scene``: rooms, furniture, heat sources, materials;
+- ``lidar``: the VLP-16 laser table, firing schedule and measurement model;
+- ``scenarios``: the named scenarios and the train / val / test suites;
+- ``simulator``: renders a scenario frame by frame (thermal, LiDAR, depth, ground truth);
+- ``rgb``: optional visible rendering under a lighting level;
+- ``writer``: sequence folders, suites and raw streams on disk.
+
+Nothing is imported here, so ``import tirdtrack.sim`` stays free.
+"""
