@@ -69,7 +69,7 @@ def person_points() -> None:
     ref = {3.0: "~750 / 16 / 46×160", 5.0: "290 / 10 / 27×96", 10.0: "75 / 5 / 14×48"}
     for r in (3.0, 5.0, 10.0):
         sim = Simulator(_standing(r), Rig(), seed=0)
-        pts = np.concatenate([sim.lidar_sector(0, j) for j in sim._fov_sectors])
+        pts = np.concatenate([sim.lidar_sector(0, j) for j in sim.fov_sectors])
         on = pts[pts["label"] == 0]
         f = sim.frame(0)
         w, h = f.box_xywh[2], f.box_xywh[3]

@@ -68,7 +68,7 @@ def main() -> None:
     )
     _, lidar = _rate(
         lambda: [
-            sim.lidar_sector(s, j) for s in range(100, 100 + n // 2) for j in sim._fov_sectors
+            sim.lidar_sector(s, j) for s in range(100, 100 + n // 2) for j in sim.fov_sectors
         ],
         n // 2,
     )
@@ -80,7 +80,7 @@ def main() -> None:
         f"| thermal sensor (blur, vignetting, FPN, NETD, counts), per frame | {1000 / sensor:.2f} |"
     )
     print(
-        f"| VLP-16 camera-field pass ({len(sim._fov_sectors)} sectors), per sweep = 2.5 frames "
+        f"| VLP-16 camera-field pass ({len(sim.fov_sectors)} sectors), per sweep = 2.5 frames "
         f"| {1000 / lidar:.2f} |"
     )
 

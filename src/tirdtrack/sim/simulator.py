@@ -214,7 +214,8 @@ class Simulator:
         self._grid_cache: RayGrid | None = None
         self._sector_cache: dict[tuple[int, int], np.ndarray] = {}
         self._people_L = self._people_radiance()
-        self._fov_sectors = self._camera_sectors()
+        #: LiDAR sectors cast for the camera (those that can fall in its field of view).
+        self.fov_sectors = self._camera_sectors()
 
     # -- camera ------------------------------------------------------------------------------------
     def T_world_cam(self, t_s: float) -> RigidTransform:  # noqa: N802
@@ -446,7 +447,7 @@ class Simulator:
 
     def pass_cloud(self, sweep: int, full: bool = False) -> PointCloud:
         """One sweep as a :class:`PointCloud`: its camera-field sectors, or all when ``full``."""
-        sectors = range(N_SECTORS) if full else self._fov_sectors
+        sectors = range(N_SECTORS) if full else self.fov_sectors
         pts = np.concatenate([self.lidar_sector(sweep, j) for j in sectors])
         L = self.rig.lidar
         stamp = int(pts["t_ns"][0]) if len(pts) else int(L.t0_ns + sweep * L.sweep_ns)
