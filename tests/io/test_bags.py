@@ -141,3 +141,22 @@ def test_missing_topic_and_truncated_bag(tmp_path: Path) -> None:
     cut.write_bytes(raw[: len(raw) // 2])
     with pytest.raises(ValueError, match=r"cut\.bag"):
         list(iter_bag_clouds(cut, "/velodyne_points"))
+
+
+def test_compressed_image_png16_and_jpeg() -> None:
+    import cv2
+
+    from tirdtrack.io.bags import compressed_image_to_array
+
+    raw = np.arange(12 * 16, dtype=np.uint16).reshape(12, 16) * 300
+    ok, png = cv2.imencode(".png", raw)
+    assert ok
+    msg = SimpleNamespace(format="png", data=png.reshape(-1))
+    np.testing.assert_array_equal(compressed_image_to_array(msg), raw)
+    bgr = np.zeros((8, 8, 3), np.uint8)
+    bgr[..., 2] = 255  # red in BGR
+    ok, jpg = cv2.imencode(".jpg", bgr)
+    rgb = compressed_image_to_array(SimpleNamespace(format="jpeg", data=jpg.reshape(-1)))
+    assert rgb[4, 4, 0] > 200 and rgb[4, 4, 2] < 60
+    with pytest.raises(ValueError, match="cannot decode"):
+        compressed_image_to_array(SimpleNamespace(format="png", data=np.zeros(10, np.uint8)))
