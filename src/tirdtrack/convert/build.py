@@ -132,10 +132,11 @@ def build_sequence(
 
     out = Path(out_dir)
     opts = depth or DepthOptions()
+    src_name = source.description.get("source", "input")
     t_f = np.asarray(source.frame_times_ns, dtype=np.int64)
     n = int(t_f.size)
     if n == 0:
-        raise ValueError(f"{source.description.get('source', 'input')}: no thermal frames")
+        raise ValueError(f"{src_name}: no thermal frames")
     if np.any(np.diff(t_f) < 0):
         raise ValueError("thermal frame times are not in order")
     cam = calib.camera
@@ -189,17 +190,23 @@ def build_sequence(
             if opts.mode == "completed":
                 d = complete_depth(d, beam_gap=gap)
             elif opts.mode == "guided":
-                g = to_single_channel(np.asarray(guide), "thermal frame", False)
+                g = to_single_channel(np.asarray(guide), f"{src_name}: thermal frame", False)
                 d = complete_depth_guided(d, g, beam_gap=gap)
             yield np.minimum(d, np.float32(opts.max_range_m))
 
     # Thermal frames: bit depth from the first frame; all must agree and match the calibration.
-    first = to_single_channel(np.asarray(next(iter(source.frames()))), "thermal frame 0", False)
+    first = to_single_channel(
+        np.asarray(next(iter(source.frames()))), f"{src_name}: thermal frame 0", False
+    )
     bits = 16 if first.dtype == np.uint16 else 8
 
     def tir_frames() -> Iterator[np.ndarray]:
         for k, f in enumerate(source.frames()):
-            img = to_single_channel(np.asarray(f), f"thermal frame {k}", False)
+            img = to_single_channel(np.asarray(f), f"{src_name}: thermal frame {k}", False)
+            if img.dtype != first.dtype:
+                raise ValueError(
+                    f"{src_name}: thermal frame {k} is {img.dtype}, frame 0 was {first.dtype}"
+                )
             if img.shape != (cam.height, cam.width):
                 raise ValueError(
                     f"thermal frame {k} is {img.shape[1]}x{img.shape[0]}, the calibration's "
