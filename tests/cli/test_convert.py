@@ -178,3 +178,17 @@ def test_folder_input(tmp_path: Path, calib_file: Path) -> None:
     assert seq.meta.n_frames == 3
     # .npy clouds carry no per-point times: the nearest sweep by stamp is used, and said so.
     assert json.loads((out / "meta.json").read_text())["extra"]["sync"]["per_point_times"] is False
+
+
+def test_odometry_deskews(tmp_path: Path, calib_file: Path) -> None:
+    clouds, frames = _log()
+    bag = write_bag(tmp_path / "log.bag", clouds, frames)
+    odom = tmp_path / "odom.txt"
+    odom.write_text(f"{T0} 0 0 0 0 0 0 1\n{T0 + 10**9} 0.5 0 0 0 0 0 1\n")
+    out = tmp_path / "seq"
+    rc = main(
+        ["convert", str(bag), "--calib", str(calib_file), "-o", str(out), "--odometry", str(odom)]
+    )
+    assert rc == 0
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["extra"]["depth"]["deskewed"] is True

@@ -89,3 +89,27 @@ def test_stats_and_bad_input() -> None:
         next(sync_points(np.array([5, 1]), _sweeps(1)))
     with pytest.raises(ValueError, match="increasing"):
         Trajectory(np.array([0, 0]), np.stack([np.eye(3)] * 2), np.zeros((2, 3)))
+
+
+def test_read_trajectory(tmp_path) -> None:
+    from tirdtrack.convert.sync import read_trajectory
+
+    p = tmp_path / "odom.txt"
+    s = np.sin(0.25)
+    p.write_text(
+        "# t_ns x y z qx qy qz qw\n"
+        "0 0 0 0 0 0 0 1\n"
+        f"1000000000, 2.0, 0, 0, 0, 0, {s:.12f}, {np.cos(0.25):.12f}\n"
+    )
+    traj = read_trajectory(p, clock_offset_ns=5)
+    R, t = traj.pose_at(np.array([500_000_005]))
+    np.testing.assert_allclose(t[0], [1.0, 0, 0])
+    # Yaw 0.5 rad at the end (quaternion half-angle 0.25), halfway 0.25 rad.
+    assert np.arctan2(R[0, 1, 0], R[0, 0, 0]) == pytest.approx(0.25)
+    bad = tmp_path / "bad.txt"
+    bad.write_text("0 0 0 0 0 0 0 2\n1 0 0 0 0 0 0 1\n")
+    with pytest.raises(ValueError, match=r"bad\.txt:1: quaternion norm"):
+        read_trajectory(bad)
+    bad.write_text("5 0 0 0 0 0 0 1\n5 0 0 0 0 0 0 1\n")
+    with pytest.raises(ValueError, match="strictly increasing"):
+        read_trajectory(bad)

@@ -54,6 +54,12 @@ def add_parser(
         help="store projected returns only (default), the 16-beam completion, or the "
         "thermal-guided completion (more accurate; depth then carries thermal edges)",
     )
+    p.add_argument(
+        "--odometry",
+        type=Path,
+        metavar="FILE",
+        help="LiDAR poses 't_ns x y z qx qy qz qw' per line (LiDAR clock) to deskew each sweep",
+    )
     p.add_argument("--no-parallax-filter", action="store_true", help="keep occluded points")
     p.add_argument("--min-range", type=float, default=0.9, help="LiDAR min range, m (default 0.9)")
     p.add_argument("--max-range", type=float, default=65.0, help="LiDAR max range, m (<= 65)")
@@ -73,6 +79,11 @@ def run(args: argparse.Namespace) -> int:
         source = folder_source(src)
     else:
         source = bag_source(src, args.lidar_topic, args.image_topic)
+    trajectory = None
+    if args.odometry is not None:
+        from tirdtrack.convert.sync import read_trajectory
+
+        trajectory = read_trajectory(args.odometry, calib.clock_offset_ns)
     boxes = None
     if args.boxes is not None:
         boxes = read_groundtruth(args.boxes, n_frames=len(source.frame_times_ns))
@@ -89,6 +100,7 @@ def run(args: argparse.Namespace) -> int:
             max_range_m=args.max_range,
             parallax_filter=not args.no_parallax_filter,
         ),
+        trajectory=trajectory,
     )
     print(f"wrote {out} ({len(source.frame_times_ns)} frames)")
     return 0

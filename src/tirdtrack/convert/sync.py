@@ -23,6 +23,7 @@ import logging
 from collections import deque
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
@@ -33,6 +34,7 @@ __all__ = [
     "SyncedPoints",
     "Trajectory",
     "estimate_rotation_period_ns",
+    "read_trajectory",
     "sync_error_stats",
     "sync_points",
 ]
@@ -100,6 +102,48 @@ class SyncedPoints:
     xyz: np.ndarray
     dt_ns: np.ndarray
     per_point_times: bool
+
+
+def read_trajectory(path: str | Path, clock_offset_ns: int = 0) -> Trajectory:
+    """Poses ``T_world_lidar`` from a text file, one per line: ``t_ns x y z qx qy qz qw``.
+
+    The TUM trajectory layout with integer nanosecond stamps (LiDAR clock unless the odometry is
+    stamped by the camera: ``clock_offset_ns`` is added, as for LiDAR times); ``#`` starts a
+    comment; commas or whitespace separate values. The pose is the LiDAR's (apply the extrinsics
+    of another odometry frame before writing the file).
+
+    Raises:
+        ValueError: a line without 8 numbers, a non-unit quaternion, unordered stamps (the message
+            names the file and line).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"trajectory file not found: {path}")
+    t, pos, quat = [], [], []
+    for lineno, line in enumerate(path.read_text().splitlines(), 1):
+        text = line.split("#", 1)[0].replace(",", " ").split()
+        if not text:
+            continue
+        if len(text) != 8:
+            raise ValueError(f"{path}:{lineno}: expected 8 values t_ns x y z qx qy qz qw")
+        try:
+            t.append(int(text[0]))
+            vals = [float(v) for v in text[1:]]
+        except ValueError:
+            raise ValueError(f"{path}:{lineno}: non-numeric value") from None
+        q = np.array(vals[3:])
+        if not abs(float(np.linalg.norm(q)) - 1.0) < 1e-3:
+            raise ValueError(f"{path}:{lineno}: quaternion norm {np.linalg.norm(q):.4f}, not 1")
+        pos.append(vals[:3])
+        quat.append(q)
+    if len(t) < 2:
+        raise ValueError(f"{path}: need at least 2 poses, found {len(t)}")
+    ts = np.asarray(t, dtype=np.int64) + int(clock_offset_ns)
+    if np.any(np.diff(ts) <= 0):
+        k = int(np.flatnonzero(np.diff(ts) <= 0)[0])
+        raise ValueError(f"{path}: stamps not strictly increasing at pose {k + 1}")
+    R = Rotation.from_quat(np.asarray(quat)).as_matrix()
+    return Trajectory(ts, R, np.asarray(pos, dtype=np.float64))
 
 
 def estimate_rotation_period_ns(clouds: list[PointCloud]) -> int:
