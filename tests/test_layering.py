@@ -16,7 +16,7 @@ ALLOWED: dict[str, set[str]] = {
     "io": {"core"},
     "sim": {"core", "io", "convert"},
     "convert": {"core", "io"},
-    "data": {"core", "io", "config"},
+    "data": {"core", "io", "config", "sim"},
     "models": {"core", "config"},
     "train": {"core", "config", "data", "models", "io", "sim", "track", "eval"},
     "track": {"core", "io", "models", "config"},
