@@ -65,3 +65,30 @@ def test_truncated_and_foreign_files(pcap: Path, tmp_path: Path) -> None:
     empty.write_bytes(struct.pack("<IHHiIII", 0xA1B2C3D4, 2, 4, 0, 0, 65535, 1))
     with pytest.raises(ValueError, match="no 1206-byte"):
         read_vlp16_pcap(empty)
+
+
+def _concat(clouds):
+    t = np.concatenate([c.point_times_ns() for c in clouds])
+    o = np.argsort(t, kind="stable")
+    xyz = np.concatenate([c.xyz for c in clouds])[o]
+    ring = np.concatenate([c.ring for c in clouds])[o]
+    inten = np.concatenate([c.intensity for c in clouds])[o]
+    return t[o], xyz, ring, inten
+
+
+def test_direct_decoder_matches_velodyne_decoder(pcap: Path) -> None:
+    direct = read_vlp16_pcap(pcap, decoder="direct")
+    ref = read_vlp16_pcap(pcap, decoder="velodyne-decoder")
+    assert sum(len(c) for c in direct) == sum(len(c) for c in ref) == 19_579
+    ta, xa, ra, ia = _concat(direct)
+    tb, xb, rb, ib = _concat(ref)
+    assert np.abs(ta - tb).max() < 1_000  # ns
+    err = np.linalg.norm(xa - xb, axis=1)
+    # Same points; azimuth interpolation differs by < 0.015° (2.5 cm at 110 m).
+    assert np.median(err) < 0.001 and err.max() < 0.03
+    np.testing.assert_array_equal(ra, rb)
+    np.testing.assert_array_equal(ia, ib)
+    # The direct decoder cuts 360° from the first packet: its first sweep covers a full turn.
+    az = np.degrees(np.arctan2(direct[0].xyz[:, 1], direct[0].xyz[:, 0]))
+    assert np.histogram(az, bins=36, range=(-180, 180))[0].min() > 0
+    assert np.all(np.diff(direct[0].time_s) >= -1e-12)
