@@ -92,3 +92,15 @@ def test_direct_decoder_matches_velodyne_decoder(pcap: Path) -> None:
     az = np.degrees(np.arctan2(direct[0].xyz[:, 1], direct[0].xyz[:, 0]))
     assert np.histogram(az, bins=36, range=(-180, 180))[0].min() > 0
     assert np.all(np.diff(direct[0].time_s) >= -1e-12)
+
+
+def test_direct_decoder_refuses_dual_return() -> None:
+    from tirdtrack.io.pcap import decode_vlp16_payloads
+
+    raw = np.zeros((1, 1206), np.uint8)
+    raw[0, 1204] = 0x39
+    with pytest.raises(ValueError, match="dual-return"):
+        decode_vlp16_payloads(raw, np.zeros(1))
+    raw[0, 1204] = 0x37
+    with pytest.raises(ValueError, match="0xFFEE"):
+        decode_vlp16_payloads(raw, np.zeros(1))

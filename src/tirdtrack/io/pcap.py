@@ -245,6 +245,8 @@ def decode_vlp16_payloads(
         raise ValueError(f"VLP-16 payloads must be (K, {_DATA_PAYLOAD}) bytes, got {raw.shape}")
     if raw.shape[0] == 0:
         return []
+    if np.any(raw[:, 1204] == 0x39):
+        raise ValueError("dual-return VLP-16 packets (mode byte 0x39) are not supported")
     blocks = raw[:, :1200].reshape(-1, 12, 100)
     if not np.all((blocks[:, :, 0] == 0xFF) & (blocks[:, :, 1] == 0xEE)):
         raise ValueError("VLP-16 payload without the 0xFFEE block flag (dual return or not VLP-16)")
