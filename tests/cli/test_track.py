@@ -80,6 +80,20 @@ def test_track_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[s
             "track",
             "--tracker",
             "hotblob",
+            "--set",
+            "track.widen_factor=2",
+            "--dataset",
+            str(data),
+            "--out",
+            out,
+        ]
+    )
+    assert code == 2 and "--set needs --config" in capsys.readouterr().err
+    code = main(
+        [
+            "track",
+            "--tracker",
+            "hotblob",
             "--opt",
             "colour=red",
             "--dataset",

@@ -124,6 +124,18 @@ def test_registry_builds_net_from_checkpoint(tmp_path: Path) -> None:
     assert tracker.modalities == ("tir", "depth")
 
 
+def test_track_settings_come_from_the_checkpoint_then_options(tmp_path: Path) -> None:
+    from tirdtrack.config import ExperimentConfig, TrackConfig
+
+    cfg = tiny_config()
+    exp = ExperimentConfig(model=cfg, track=TrackConfig(update_interval=7, widen_factor=1.3))
+    path = save_checkpoint(tmp_path / "exp.pt", build_model(cfg), exp, {})
+    tracker = build_tracker(TrackerSpec("net", path))
+    assert (tracker.update_interval, tracker.widen_factor) == (7, 1.3)
+    tracker = build_tracker(TrackerSpec("net", path, options={"widen_factor": 1.1}))
+    assert (tracker.update_interval, tracker.widen_factor) == (7, 1.1)
+
+
 def test_registry_errors(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="unknown tracker"):
         build_tracker(TrackerSpec("siamfc"))

@@ -65,6 +65,21 @@ def add_parser(
         metavar="KEY=VALUE",
         help="tracker option, e.g. --opt update_interval=25 --opt threshold=otsu; repeatable",
     )
+    p.add_argument(
+        "--config",
+        type=Path,
+        metavar="EXP.yaml",
+        help="experiment config whose track: section sets the net tracker (update interval, "
+        "thresholds, search widening); default: the checkpoint's own, else TrackConfig defaults",
+    )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a --config value, e.g. --set track.widen_factor=1.3; repeatable",
+    )
     p.add_argument("--overwrite", action="store_true", help="track finished sequences again")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
@@ -86,7 +101,18 @@ def run(args: argparse.Namespace) -> int:
         raise FileNotFoundError(f"{args.model}: checkpoint not found")
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
-    spec = TrackerSpec(name, args.model, args.device, dict(args.opt))
+    options: dict[str, object] = {}
+    if args.config is not None:
+        if name != "net":
+            raise ValueError(f"--config sets the net tracker; --tracker {name} takes --opt")
+        from tirdtrack.config import load_config
+        from tirdtrack.track.registry import track_options
+
+        options.update(track_options(load_config(args.config, args.overrides).track))
+    elif args.overrides:
+        raise ValueError("--set needs --config EXP.yaml")
+    options.update(dict(args.opt))
+    spec = TrackerSpec(name, args.model, args.device, options)
     sequences = open_path(args.dataset)
     summary = run_dataset(
         spec, sequences, args.out, args.workers, args.overwrite, progress=not args.no_progress

@@ -14,7 +14,7 @@ from typing import Any
 
 from .base import Tracker
 
-__all__ = ["TRACKERS", "TrackerSpec", "build_tracker"]
+__all__ = ["TRACKERS", "TrackerSpec", "build_tracker", "track_options"]
 
 
 @dataclass(frozen=True)
@@ -26,6 +26,19 @@ class TrackerSpec:
     checkpoint: str | Path | None = None
     device: str = "cpu"
     options: Mapping[str, Any] = field(default_factory=dict)
+
+
+def track_options(track_cfg: Any) -> dict[str, Any]:
+    """The ``NetTracker`` keyword options a :class:`~tirdtrack.config.TrackConfig` sets."""
+    keys = (
+        "update_interval",
+        "update_threshold",
+        "lost_threshold",
+        "widen_factor",
+        "max_search_factor",
+        "clip_margin_px",
+    )
+    return {k: getattr(track_cfg, k) for k in keys}
 
 
 def _identity(spec: TrackerSpec) -> Tracker:
@@ -46,21 +59,20 @@ def _net(spec: TrackerSpec) -> Tracker:
     path = Path(spec.checkpoint)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: checkpoint not found")
-    from tirdtrack.config.schema import TrackConfig
+    from tirdtrack.config import TrackConfig, config_from_dict
     from tirdtrack.models import load_checkpoint
+    from tirdtrack.models.checkpoint import read_checkpoint
 
     from .net_tracker import NetTracker
 
+    # tracker settings: TrackConfig defaults < the checkpoint's resolved experiment config (its
+    # ``track`` section, when training saved one) < the spec's options (--config, --opt)
+    track_cfg = TrackConfig()
+    full = read_checkpoint(path).get("config")
+    if isinstance(full, Mapping) and isinstance(full.get("track"), Mapping):
+        track_cfg = config_from_dict(TrackConfig, full["track"], f"{path} (track config)")
     net, cfg = load_checkpoint(path)
-    defaults = TrackConfig()
-    opts: dict[str, Any] = {
-        "update_interval": defaults.update_interval,
-        "update_threshold": defaults.update_threshold,
-        "lost_threshold": defaults.lost_threshold,
-        "widen_factor": defaults.widen_factor,
-        "max_search_factor": defaults.max_search_factor,
-        "clip_margin_px": defaults.clip_margin_px,
-    }
+    opts = track_options(track_cfg)
     opts.update(spec.options)
     return NetTracker(net, cfg.encoding, spec.device, **opts)
 
