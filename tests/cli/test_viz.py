@@ -63,3 +63,19 @@ def test_viz_bad_inputs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     (results / "v.txt").write_text("1,1,5,5\n")
     assert main([*args, "--out", str(tmp_path / "v.gif")]) == EXIT_BAD_INPUT
     assert "v.txt: 1 lines for 4 frames" in capsys.readouterr().err
+
+
+def test_rgb_only_sequence_draws_on_rgb(tmp_path: Path) -> None:
+    import imageio.v2 as imageio
+
+    gt = np.array([[5.0, 6.0, 10.0, 12.0]] * N)
+    rgb = [np.full((H, W, 3), (10, 20, 200), np.uint8) for _ in range(N)]
+    seq = write_sequence(tmp_path / "c", SequenceMeta("c", N, W, H, tir=None), gt, None, rgb=rgb)
+    write_results(tmp_path / "r", "c", SequenceResult(gt))
+    out = tmp_path / "c.gif"
+    assert (
+        main(["viz", "--seq", str(seq), "--results", str(tmp_path / "r"), "--out", str(out)]) == 0
+    )
+    f0 = np.asarray(imageio.mimread(out)[0])[..., :3]
+    assert f0.shape == (2 * H + 36, 2 * W, 3)  # one panel: no depth
+    assert tuple(f0[2 * 20, 2 * 30]) == pytest.approx((10, 20, 200), abs=12)  # RGB kept as RGB
