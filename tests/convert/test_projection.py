@@ -80,11 +80,16 @@ def test_distortion_matches_camera_project_and_round_trips() -> None:
     col, row = cam.pixel_index(uv)
     np.testing.assert_array_equal(col, proj.cols)
     np.testing.assert_array_equal(row, proj.rows)
-    # Back-projection of pixel centres lands within half a pixel's footprint of the original.
+    # Back-projection of the pixel centres lands within half a pixel (plus the distortion's
+    # local stretch) of the original rays, at the original depth.
     depth = proj.to_image(cam.height, cam.width)
-    back = depth_to_points(depth, cam)
-    assert back.shape[0] == len(proj)
-    assert np.all(np.abs(back[:, 2] - np.sort(back[:, 2])[::-1].max()) >= 0)
+    assert depth_to_points(depth, cam).shape[0] == len(proj)
+    uv_c = np.stack([proj.cols, proj.rows], axis=1).astype(np.float64)
+    back = cam.unproject(uv_c, proj.depth_m.astype(np.float64))
+    orig = pts_cam[proj.index]
+    np.testing.assert_allclose(back[:, 2], orig[:, 2], rtol=1e-6)
+    ray_err = np.abs(back[:, :2] / back[:, 2:] - orig[:, :2] / orig[:, 2:])
+    assert ray_err.max() < 1.0 / cam.fx
 
 
 def test_far_off_axis_points_do_not_fold_back_with_strong_distortion() -> None:
