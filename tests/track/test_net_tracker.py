@@ -99,6 +99,17 @@ def test_template_update_replaces_the_dynamic_slot_only() -> None:
     assert not torch.equal(tracker._cache.tokens[1], first[1])
 
 
+def test_degenerate_network_box_never_breaks_the_next_crop() -> None:
+    seq = blob_sequence(4)
+    net = OracleNet()
+    net.answer = np.array([0.5, 0.5, -0.2, 0.0])  # an untrained corner head can invert corners
+    tracker = NetTracker(net, InputEncoding(tir_min=6500.0, tir_max=8500.0), clip_margin_px=0.0)
+    tracker.initialize(seq.frame(0), seq.gt_xywh[0], seq.meta)
+    for i in range(1, 4):
+        box = tracker.track(seq.frame(i)).box_xywh
+        assert np.all(np.isfinite(box)) and box[2] >= 1.0 and box[3] >= 1.0
+
+
 def test_lost_keeps_last_box_and_widens_search() -> None:
     torch.manual_seed(0)
     cfg = tiny_config()

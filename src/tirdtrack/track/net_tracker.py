@@ -159,5 +159,6 @@ class NetTracker(Tracker):
         return box.copy(), score
 
     def _margin(self) -> float:
-        # STARK's 10 px margin is meant for large images; never more than a quarter of a small one
-        return min(self.clip_margin_px, 0.25 * min(self.image_size))
+        # STARK's 10 px margin is meant for large images; never more than a quarter of a small
+        # one, and never under 1 px: a zero-size state box could not be cropped around next frame
+        return max(1.0, min(self.clip_margin_px, 0.25 * min(self.image_size)))
