@@ -40,7 +40,9 @@ class NetTracker(Tracker):
     """Track with a ``TrackerNet``.
 
     Args:
-        net: the network (``tirdtrack.models.build_model`` / ``load_checkpoint``); put in eval mode.
+        net: the network (``tirdtrack.models.build_model`` / ``load_checkpoint``). It is moved to
+            ``device`` and put in eval mode in place: a trainer validating with it must call
+            ``net.train()`` again afterwards.
         encoding: the model config's input encoding (``ModelConfig.encoding``).
         device: where the network runs (``"cpu"``, ``"cuda:0"``, a ``torch.device``); injected.
         update_interval: frames between dynamic-template updates (STARK-ST 200; 0 = never). Only
