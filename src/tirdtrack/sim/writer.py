@@ -81,7 +81,9 @@ def simulate_sequence(
     sim = Simulator(spec, rig, seed, rgb, agc=raw)
     H, W = rig.height, rig.width
     tir = np.empty((n_frames, H, W), np.uint16)
-    depth = np.empty((n_frames, H, W), np.float32)
+    # Depth is held as the uint16 millimetres it is stored as (half the memory of float32);
+    # metres are handed to write_sequence frame by frame and round-trip exactly.
+    depth_mm = np.empty((n_frames, H, W), np.uint16)
     rgbs = np.empty((n_frames, H, W, 3), np.uint8) if rgb else None
     gt = np.full((n_frames, 4), np.nan)
     vis_frac = np.zeros(n_frames, np.float32)
@@ -94,7 +96,8 @@ def simulate_sequence(
             (out / "raw" / sub).mkdir(parents=True, exist_ok=True)
     for f in sim.frames(n_frames):
         i = f.index
-        tir[i], depth[i], gt[i] = f.tir, f.depth_m, f.box_xywh
+        tir[i], gt[i] = f.tir, f.box_xywh
+        depth_mm[i] = np.rint(f.depth_m.astype(np.float64) / 0.001).astype(np.uint16)
         vis_frac[i], vis_px[i], xyz[i] = f.visible_fraction, f.visible_px, f.target_xyz_cam
         if rgbs is not None:
             rgbs[i] = f.rgb
@@ -160,7 +163,7 @@ def simulate_sequence(
         meta,
         gt,
         iter(tir),
-        iter(depth),
+        (d * 0.001 for d in depth_mm),
         None if rgbs is None else iter(rgbs),
         per_frame={"visible_fraction": vis_frac, "visible_px": vis_px, "target_xyz_cam": xyz},
     )

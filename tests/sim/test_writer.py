@@ -1,0 +1,42 @@
+"""The written sequence folder holds exactly what the simulator rendered."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tirdtrack.io.images import read_image
+from tirdtrack.io.sequence_folder import read_sequence
+from tirdtrack.sim.scenarios import build_scenario
+from tirdtrack.sim.simulator import Rig, Simulator
+from tirdtrack.sim.writer import DEPTH_TRUE_DIR, simulate_sequence
+
+
+def test_written_frames_match_the_simulator(tmp_path: Path) -> None:
+    rig = Rig(width=96, height=72)
+    out = simulate_sequence(tmp_path / "seq", "crossing", 8, 4, rig=rig)
+    seq = read_sequence(out)
+    sim = Simulator(build_scenario("crossing", 8, 4 / rig.fps), rig, seed=8, agc=False)
+    for f in sim.frames(4):
+        np.testing.assert_array_equal(seq.load("tir", f.index), f.tir)
+        d = seq.load("depth", f.index)
+        np.testing.assert_allclose(
+            d, np.rint(f.depth_m.astype(np.float64) / 0.001) * 0.001, atol=1e-6
+        )
+        true_mm = read_image(out / DEPTH_TRUE_DIR / f"{f.index:06d}.png")
+        np.testing.assert_array_equal(true_mm, np.rint(f.depth_true_m * 1000).astype(np.uint16))
+        np.testing.assert_array_equal(seq.gt_xywh[f.index], f.box_xywh)
+        assert seq.per_frame["visible_px"][f.index] == f.visible_px
+        assert seq.per_frame["visible_fraction"][f.index] == pytest.approx(f.visible_fraction)
+    assert seq.meta.extra[DEPTH_TRUE_DIR]["scale_m"] == 0.001
+    assert seq.meta.camera.width == 96 and seq.meta.fps == 25.0
+    assert seq.meta.t_ns[:2] == (0, 40_000_000)
+
+
+def test_existing_sequence_is_not_overwritten(tmp_path: Path) -> None:
+    rig = Rig(width=64, height=48)
+    simulate_sequence(tmp_path / "seq", "walk", 1, 1, rig=rig)
+    with pytest.raises(ValueError, match="already holds"):
+        simulate_sequence(tmp_path / "seq", "walk", 1, 1, rig=rig)
