@@ -1,11 +1,12 @@
 """Time LiDAR → depth for one VLP-16 sweep at 256×192 on one core.
 
-Usage: ``python -m benchmarks.depth_speed [--repeats 100]``. Prints a Markdown table. The sweep is a
-full 360° VLP-16 rotation at 10 Hz (≈29k points, ≈4k of them in the camera's 50° view) from the
-project simulator (``tirdtrack.sim``, a room with the target person), projected with the
-simulator rig's calibration (distortion, 10 cm LiDAR offset). OpenCV and NumPy are held to one
-thread. Each figure is the best of 20 rounds of ``repeats`` calls (least disturbed by other
-jobs), as wall-clock and as process CPU time.
+Usage: ``python -m benchmarks.depth_speed [--repeats 100]``. Prints a Markdown table. The sweep is
+a full 360° VLP-16 rotation at 10 Hz (≈29k points, ≈4k of them in the camera's 50° view; one row
+also uses only the azimuth sectors overlapping the view) from the project simulator
+(``tirdtrack.sim``, a room with the target person), projected with the simulator rig's
+calibration (distortion, 10 cm LiDAR offset). OpenCV and NumPy are held to one thread. Each
+figure is the best of 20 rounds of ``repeats`` calls (least disturbed by other jobs), as
+wall-clock and as process CPU time.
 """
 
 from __future__ import annotations
@@ -50,6 +51,9 @@ def main() -> None:
 
     sim = Simulator(build_scenario("walk", 3, 2.0), seed=3)
     cloud = sim.pass_cloud(5, full=True)
+    # The same sweep cut to the azimuth sectors that overlap the camera's view (what a driver
+    # configured with min/max angle, or the simulator's default pass, delivers).
+    sector = sim.pass_cloud(5).xyz
     cam, T = sim.camera, sim.T_cam_lidar
     pts = cloud.xyz
     n_view = len(project_points(pts, cam, T))
@@ -74,6 +78,10 @@ def main() -> None:
         (
             "**projection + completion (ours)**",
             lambda: complete_depth(points_to_depth(pts, cam, T), beam_gap=gap),
+        ),
+        (
+            f"**projection + completion (ours), camera sectors only ({len(sector):,} points)**",
+            lambda: complete_depth(points_to_depth(sector, cam, T), beam_gap=gap),
         ),
         (
             "projection + parallax filter + completion",
