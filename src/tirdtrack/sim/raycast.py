@@ -219,14 +219,16 @@ class RoomShell:
                 (oy, dy, self.lo[1], self.hi[1]),
                 (oz, dz, self.lo[2], self.hi[2]),
             ):
-                # Exit distance along this axis: towards hi when d > 0, towards lo otherwise.
-                ts.append(np.where(d > 0, (_F32(hi) - o) / d, (_F32(lo) - o) / d))
-        t = np.stack(np.broadcast_arrays(*ts))
-        t = np.where(np.isfinite(t) & (t > 0), t, np.inf)
-        axis = np.argmin(t, axis=0)
-        tmin = np.take_along_axis(t, axis[None], 0)[0]
-        d_axis = np.choose(axis, np.broadcast_arrays(dx, dy, dz))
-        face = 2 * axis + (d_axis > 0)
+                # Exit distance along this axis: towards hi when d > 0, towards lo otherwise;
+                # a ray parallel to the faces (d = 0) never exits through them.
+                t = np.where(d > 0, (_F32(hi) - o) / d, (_F32(lo) - o) / d)
+                ts.append(np.where(t > 0, t, np.inf))
+        tx, ty, tz = ts
+        tyz = np.minimum(ty, tz)
+        tmin = np.minimum(tx, tyz)
+        x_first = tx <= tyz
+        y_first = ty <= tz
+        face = np.where(x_first, dx > 0, np.where(y_first, 2 + (dy > 0), 4 + (dz > 0)))
         return tmin.astype(np.float32, copy=False), face.astype(np.int32)
 
     def intersect(self, ox, oy, oz, dx, dy, dz) -> np.ndarray:

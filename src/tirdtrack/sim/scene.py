@@ -56,6 +56,7 @@ class Scene:
     people: list[Person] = field(default_factory=list)
     texture_phase: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
     lights: list[tuple[float, float, float]] = field(default_factory=list)
+    _tables: dict | None = field(default=None, repr=False)
 
     @property
     def materials(self) -> list[Material]:
@@ -67,9 +68,14 @@ class Scene:
         return prims, ids
 
     def tables(self) -> dict[str, np.ndarray]:
-        """Per static id: ``temp_c, emissivity, texture_k, grad, reflectivity, dropout, rgb``."""
+        """Per static id: ``temp_c, emissivity, texture_k, grad, reflectivity, dropout, rgb``.
+
+        Built once the object list is final (cached; :func:`finalize` resets the cache).
+        """
+        if self._tables is not None and len(self._tables["temp_c"]) == 6 + len(self.objects):
+            return self._tables
         mats = self.materials
-        return {
+        self._tables = {
             "temp_c": np.array([m.temp_c for m in mats], np.float32),
             "emissivity": np.array([m.emissivity for m in mats], np.float32),
             "texture_k": np.array([m.texture_k for m in mats], np.float32),
@@ -79,6 +85,7 @@ class Scene:
             "rgb": np.array([m.rgb for m in mats], np.float32),
             "emits_light": np.array([m.emits_light for m in mats], bool),
         }
+        return self._tables
 
     def surface_temp_c(
         self, ids: np.ndarray, px: np.ndarray, py: np.ndarray, pz: np.ndarray
@@ -338,5 +345,6 @@ def build_room(
 def finalize(scene: Scene, rng: np.random.Generator) -> Scene:
     """Draw the per-object texture phases once the object list is complete."""
     n = 6 + len(scene.objects)
+    scene._tables = None
     scene.texture_phase = rng.uniform(0, 2 * np.pi, (n, 3)).astype(np.float32)
     return scene
