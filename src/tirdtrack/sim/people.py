@@ -64,6 +64,7 @@ class PersonSpec:
     neck_c: float = 34.0
     upper_c: float = 29.0
     lower_c: float = 27.5
+    shin_c: float = 27.0
     forearm_c: float = 29.0
     shoes_c: float = 25.0
     skin_emissivity: float = 0.98
@@ -76,6 +77,8 @@ class PersonSpec:
     def part_temps_c(self) -> np.ndarray:
         """``(N_PARTS,)`` float32 surface temperature per part (head: the face value)."""
         u, lo = self.upper_c, self.lower_c
+        # Loose trouser legs sit off the skin below the knee: shins run cooler than thighs.
+        sh = self.shin_c
         return np.array(
             [
                 self.face_c,
@@ -88,8 +91,8 @@ class PersonSpec:
                 self.forearm_c,
                 lo,
                 lo,
-                lo,
-                lo,
+                sh,
+                sh,
                 self.shoes_c,
                 self.shoes_c,
             ],
@@ -137,6 +140,7 @@ def random_person(
         neck_c=skin,
         upper_c=float(upper),
         lower_c=float(ambient_c + k_lower * (skin - ambient_c)),
+        shin_c=float(ambient_c + k_lower * float(rng.uniform(0.65, 0.9)) * (skin - ambient_c)),
         forearm_c=float(forearm),
         shoes_c=ambient_c + float(rng.uniform(0.5, 2.5)),
         reflectivity=float(rng.uniform(0.2, 0.6)),
