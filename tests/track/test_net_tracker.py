@@ -147,6 +147,15 @@ def test_track_settings_come_from_the_checkpoint_then_options(tmp_path: Path) ->
     assert (tracker.update_interval, tracker.widen_factor) == (7, 1.1)
 
 
+def test_registry_builds_net_from_exported_safetensors(tmp_path: Path) -> None:
+    from tirdtrack.models import export_safetensors
+
+    cfg = tiny_config()
+    path = export_safetensors(tmp_path / "tiny.safetensors", build_model(cfg), cfg)
+    tracker = build_tracker(TrackerSpec("net", path))
+    assert isinstance(tracker, NetTracker) and tracker.modalities == ("tir", "depth")
+
+
 def test_registry_errors(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="unknown tracker"):
         build_tracker(TrackerSpec("siamfc"))

@@ -60,7 +60,7 @@ def _net(spec: TrackerSpec) -> Tracker:
     if not path.is_file():
         raise FileNotFoundError(f"{path}: checkpoint not found")
     from tirdtrack.config import TrackConfig, config_from_dict
-    from tirdtrack.models import load_checkpoint
+    from tirdtrack.models import load_checkpoint, load_safetensors
     from tirdtrack.models.checkpoint import read_checkpoint
 
     from .net_tracker import NetTracker
@@ -68,10 +68,13 @@ def _net(spec: TrackerSpec) -> Tracker:
     # tracker settings: TrackConfig defaults < the checkpoint's resolved experiment config (its
     # ``track`` section, when training saved one) < the spec's options (--config, --opt)
     track_cfg = TrackConfig()
-    full = read_checkpoint(path).get("config")
-    if isinstance(full, Mapping) and isinstance(full.get("track"), Mapping):
-        track_cfg = config_from_dict(TrackConfig, full["track"], f"{path} (track config)")
-    net, cfg = load_checkpoint(path)
+    if path.suffix == ".safetensors":  # an exported model: weights and model config only
+        net, cfg = load_safetensors(path)
+    else:
+        full = read_checkpoint(path).get("config")
+        if isinstance(full, Mapping) and isinstance(full.get("track"), Mapping):
+            track_cfg = config_from_dict(TrackConfig, full["track"], f"{path} (track config)")
+        net, cfg = load_checkpoint(path)
     opts = track_options(track_cfg)
     opts.update(spec.options)
     return NetTracker(net, cfg.encoding, spec.device, **opts)
