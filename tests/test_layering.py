@@ -21,7 +21,10 @@ ALLOWED: dict[str, set[str]] = {
     "train": {"core", "config", "data", "models", "io", "sim", "track", "eval"},
     "track": {"core", "io", "models", "config"},
     "eval": {"core", "io"},
-    "cli": {"core", "config", "io", "sim", "convert", "data", "models", "train", "track", "eval"},
+    "cli": {
+        "core", "config", "io", "sim", "convert", "data", "models", "train", "track", "eval",
+        "demo",
+    },
 }
 
 

@@ -29,6 +29,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("convert", "tirdtrack.cli.convert_cmd", "robot log (bag / folder) + calibration → sequence"),
     ("depth", "tirdtrack.cli.depth_cmd", "one point cloud + calibration → metric depth PNG"),
     ("train", "tirdtrack.cli.train_cmd", "train one stage (config + --init/--resume) into runs/"),
+    ("demo", "tirdtrack.cli.demo_cmd", "simulate a hard sequence, track it with the shipped model"),
 )
 
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
