@@ -5,6 +5,7 @@
 _base_: [../models/tird_fast.yaml, base_fast.yaml]
 name: tird_fast
 train:
-  epochs: 20
+  epochs: 12
   backbone_lr_mult: 0.1
-  warmup_epochs: 2
+  warmup_epochs: 2   # the fresh adapters and fusion layers need a gentle start (paper §IV-E)
+  val_every: 4

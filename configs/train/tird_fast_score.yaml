@@ -11,4 +11,4 @@ train:
   lr: 1.0e-4
   warmup_epochs: 0
   checkpoint_every: 1
-  val_every: 1
+  val_every: 5
