@@ -1,0 +1,47 @@
+"""The model config schema (``config/model.py``) as ``build_model`` consumes it."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+from models_tiny import CONFIGS
+
+from tirdtrack.config.loader import load_config
+from tirdtrack.config.model import (
+    HeadConfig,
+    ModelConfig,
+    TransformerConfig,
+    model_config_from_dict,
+    model_config_to_dict,
+)
+from tirdtrack.models import official_stark_config
+
+
+@pytest.mark.parametrize(("name", "st"), [("stark_s50", False), ("stark_st50", True)])
+def test_official_yaml_equals_code(name: str, st: bool) -> None:
+    assert load_config(CONFIGS / f"{name}.yaml").model == official_stark_config(st)
+
+
+def test_dict_round_trip_and_unknown_keys() -> None:
+    cfg = load_config(CONFIGS / "rgbd_fast.yaml").model
+    data = model_config_to_dict(cfg)
+    assert data["modalities"] == ["rgb", "depth"] and data["backbone"]["trainable"] == ["all"]
+    assert model_config_from_dict(data) == cfg
+    with pytest.raises(ValueError, match=r"model\.head: unknown keys \['chanels'\]"):
+        model_config_from_dict({"head": {"chanels": 8}})
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ({"modalities": ("tir", "tir")}, "distinct"),
+    ({"modalities": ("lidar",)}, "distinct"),
+    ({"input_layer": "copy"}, "input_layer"),
+    ({"search_size": 100}, "multiple of 16"),
+    ({"num_templates": 0}, "num_templates"),
+    ({"transformer": TransformerConfig(d_model=30, nhead=4)}, "divisible"),
+    ({"head": HeadConfig(merge="max")}, "merge"),
+    ({"head": HeadConfig(channels=12)}, "multiple of 8"),
+])
+def test_invalid_configs_fail_early(change: dict, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        dataclasses.replace(ModelConfig(), **change)
