@@ -64,4 +64,4 @@ def test_low_contrast_is_a_warm_room_with_insulated_clothing() -> None:
     t = spec.target.spec
     assert 29.5 <= spec.scene.ambient_c <= 31.5
     assert t.upper_c - spec.scene.ambient_c < 1.5
-    assert spec.contrast_k[1] <= 3.0
+    assert spec.contrast_k[1] <= 2.5

@@ -165,3 +165,24 @@ def test_ego_motion_moves_the_camera() -> None:
     _check_box(f)
     m = f.depth_m > 0
     assert float(np.median(np.abs(f.depth_m[m] - f.depth_true_m[m]))) < 0.05
+
+
+def test_polished_floor_mirrors_the_person() -> None:
+    from dataclasses import replace
+
+    spec = _manual_spec([(0.0, 5.0, 0.0), (1.0, 5.0, 0.0)])
+    frames = []
+    for specular in (0.0, 0.9):
+        mats = list(spec.scene.room_materials)
+        mats[4] = replace(mats[4], emissivity=0.9, specular=specular)
+        spec.scene.room_materials = tuple(mats)
+        spec.scene._tables = None
+        frames.append(Simulator(spec, SMALL, seed=1).frame(0))
+    matte, shiny = frames
+    np.testing.assert_array_equal(matte.box_xywh, shiny.box_xywh)  # truth is unchanged
+    x, y, w, h = shiny.box_xywh.astype(int)
+    below = (slice(y + h + 1, min(y + h + 8, 96)), slice(x, x + w))
+    gain = (shiny.temp_c - matte.temp_c)[below][shiny.ids[below] == 4]
+    # 0.1 × 0.9 of the person–room radiance difference: a mirror image ~0.5–1 K warm.
+    assert gain.size > 10 and 0.3 < float(gain.max()) < 2.0
+    assert float(np.abs(shiny.temp_c - matte.temp_c)[: y + h - 3].max()) < 1e-4

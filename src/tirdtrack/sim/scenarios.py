@@ -70,7 +70,7 @@ class ScenarioSpec:
     tags: tuple[str, ...]
     params: dict[str, Any] = field(default_factory=dict)
     #: expected (min, max) of target-minus-background apparent temperature, kelvin
-    contrast_k: tuple[float, float] = (2.0, 15.0)
+    contrast_k: tuple[float, float] = (1.5, 15.0)
 
     @property
     def target(self) -> Person:
@@ -218,6 +218,8 @@ def _assemble(
         "target_height_m": round(plan.target[0].height_m, 3),
         **params,
     }
+    if scene.room_materials[4].specular > 0:
+        tags = (*tags, "floor_reflection")
     return ScenarioSpec(name, scene, plan.robot, tags, p, contrast_k)
 
 
@@ -304,7 +306,7 @@ def _walk(rng: np.random.Generator, duration: float) -> ScenarioSpec:
         rng,
         ("walk",) + (("sitting",) if sits else ()),
         {"speed_mps": round(speed, 3)},
-        (2.0, 15.0),
+        (1.5, 15.0),
     )
 
 
@@ -327,7 +329,7 @@ def _approach_recede(rng: np.random.Generator, duration: float) -> ScenarioSpec:
         rng,
         ("scale_change",),
         {"near_m": round(near, 2), "far_m": round(far, 2)},
-        (2.0, 15.0),
+        (1.5, 15.0),
     )
 
 
@@ -360,7 +362,7 @@ def _turn(rng: np.random.Generator, duration: float) -> ScenarioSpec:
         rng,
         ("turn", "pose_change") + (("sitting",) if sits else ()),
         {"circle_radius_m": round(r, 2)},
-        (2.0, 15.0),
+        (1.5, 15.0),
     )
 
 
@@ -399,7 +401,7 @@ def _crossing(rng: np.random.Generator, duration: float) -> ScenarioSpec:
         rng,
         ("distractor", "similar_object", "occlusion"),
         {"target_range_m": round(d1, 2), "distractor_range_m": round(d2, 2)},
-        (2.0, 15.0),
+        (1.5, 15.0),
     )
 
 
@@ -432,7 +434,7 @@ def _heat_clutter(rng: np.random.Generator, duration: float) -> ScenarioSpec:
         rng,
         ("heat_clutter", "background_clutter"),
         {"n_hot_objects": len(plan.extra)},
-        (2.0, 15.0),
+        (1.5, 15.0),
     )
 
 
@@ -451,7 +453,7 @@ def _low_contrast(rng: np.random.Generator, duration: float) -> ScenarioSpec:
         rng,
         ("low_contrast", "warm_room"),
         {"clothing_upper_c": round(target.upper_c, 2)},
-        (0.2, 3.0),
+        (0.0, 2.5),
     )
 
 
@@ -495,7 +497,7 @@ def _occlusion(rng: np.random.Generator, duration: float) -> ScenarioSpec:
         rng,
         ("occlusion", "partial_occlusion", "full_occlusion"),
         {"cabinet_x_m": round(xc, 2), "desk_x_m": round(xd, 2)},
-        (2.0, 15.0),
+        (1.5, 15.0),
     )
 
 
@@ -528,7 +530,7 @@ def _exit_reenter(rng: np.random.Generator, duration: float) -> ScenarioSpec:
         rng,
         ("out_of_view", "reappearance"),
         {"range_m": round(depth, 2)},
-        (2.0, 15.0),
+        (1.5, 15.0),
     )
 
 
@@ -576,7 +578,7 @@ def _ego_motion(rng: np.random.Generator, duration: float) -> ScenarioSpec:
         rng,
         ("ego_motion", "camera_motion"),
         {"speed_mps": round(speed, 3)},
-        (2.0, 15.0),
+        (1.5, 15.0),
     )
 
 

@@ -39,6 +39,8 @@ class Material:
     rgb: tuple[float, float, float] = (0.6, 0.6, 0.6)
     dropout: float = 0.01
     emits_light: bool = False
+    #: share of the reflected ``1 − ε`` that is a mirror image (polished floors), not diffuse
+    specular: float = 0.0
 
 
 @dataclass
@@ -187,14 +189,19 @@ def build_room(
         Material(f"wall_{i}", a + float(rng.uniform(-1.2, 0.8)), 0.94, 0.55, 0.35, 0.25, wall_rgb)
         for i in range(4)
     )
+    # Polished floors (vinyl, epoxy, terrazzo) mirror people in the thermal band: a classic
+    # distractor below the target; carpet does not.
+    polished = rng.random() < (0.15 if kind == "classroom" else 0.6)
+    spec = float(rng.uniform(0.5, 0.9))
     floor = Material(
         "floor",
         a - float(rng.uniform(0.8, 2.0)),
-        0.95,
+        0.9 if polished else 0.95,
         0.35,
         0.3,
         0.0,
         tuple(float(c) for c in rng.uniform(0.2, 0.5, 3)),
+        specular=spec if polished else 0.0,
     )
     ceiling = Material(
         "ceiling", a + float(rng.uniform(0.5, 1.8)), 0.93, 0.6, 0.2, 0.0, (0.9, 0.9, 0.88)

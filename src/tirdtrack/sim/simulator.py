@@ -37,7 +37,7 @@ from tirdtrack.io.pointcloud import PointCloud
 from .lidar import N_SECTORS, POINT_DTYPE, SECTOR_DEG, Vlp16
 from .people import HEAD, N_PARTS
 from .radiometry import AgcState, ThermalSensor, radiance_to_temp_c, scene_radiance
-from .raycast import HitBuffer, RayGrid, cast_batched, cast_into
+from .raycast import Capsule, Ellipsoid, HitBuffer, RayGrid, cast_batched, cast_into
 from .scenarios import ScenarioSpec
 
 __all__ = ["PERSON_ID0", "Rig", "SimFrame", "Simulator"]
@@ -47,6 +47,7 @@ log = logging.getLogger(__name__)
 #: Ids of people's primitives in the id buffer: ``PERSON_ID0 + 100·person + part``.
 PERSON_ID0 = 1000
 _STREAM_FPN, _STREAM_FRAME, _STREAM_LIDAR, _STREAM_RGB = 1, 2, 3, 4
+_FLOOR_ID = 4  # the room shell's z-lo face
 
 
 @dataclass(frozen=True)
@@ -214,6 +215,8 @@ class Simulator:
         self._grid_cache: RayGrid | None = None
         self._sector_cache: dict[tuple[int, int], np.ndarray] = {}
         self._people_L = self._people_radiance()
+        floor = spec.scene.room_materials[_FLOOR_ID]
+        self._mirror_gain = float((1 - floor.emissivity) * floor.specular)
         #: LiDAR sectors cast for the camera (those that can fall in its field of view).
         self.fov_sectors = self._camera_sectors()
 
@@ -319,6 +322,8 @@ class Simulator:
                 L[head] = Lh
             # Apparent temperature of a grey body = brightness temperature of its radiance.
             temp[front] = radiance_to_temp_c(L[front])
+        if self._mirror_gain > 0 and posed:
+            self._add_floor_reflections(grid, static, front, posed, L, temp)
         vis = front & (both.ids >= PERSON_ID0) & (both.ids < PERSON_ID0 + 100)
         return {
             "ids": ids,
@@ -330,6 +335,37 @@ class Simulator:
             "T_wc": T_wc,
             "posed": posed,
         }
+
+    def _add_floor_reflections(
+        self,
+        grid: RayGrid,
+        static: HitBuffer,
+        front: np.ndarray,
+        posed: list,
+        L: np.ndarray,
+        temp: np.ndarray,
+    ) -> None:
+        """Mirror images of the people in a polished floor, added to ``L`` and ``temp`` in place.
+
+        A floor pixel's mirror ray meets what the camera's mirror image (through z = 0) sees:
+        the people reflected to z → −z, cast on the camera's own grid (people only; the static
+        scene between floor and person is ignored). Their radiance replaces the ambient in the
+        specular share of the floor's reflected ``1 − ε``.
+        """
+        mirror = HitBuffer.empty(grid.shape)
+        for k, (prims, _) in enumerate(posed):
+            flipped = [
+                Capsule((p.p0[0], p.p0[1], -p.p0[2]), (p.p1[0], p.p1[1], -p.p1[2]), p.radius)
+                if isinstance(p, Capsule)
+                else Ellipsoid((p.center[0], p.center[1], -p.center[2]), p.R, p.semi_axes)
+                for p in prims
+            ]
+            cast_into(mirror, grid, flipped, [PERSON_ID0 + 100 * k + j for j in range(N_PARTS)])
+        m = (static.ids == _FLOOR_ID) & ~front & (mirror.ids >= 0)
+        if m.any():
+            L_amb = scene_radiance(self.spec.scene.ambient_c, 1.0, self.spec.scene.ambient_c)
+            L[m] += self._mirror_gain * (self._people_L[mirror.ids[m] - PERSON_ID0] - L_amb)
+            temp[m] = radiance_to_temp_c(L[m])
 
     def _in_view_fraction(self, prims: list, T_wc: RigidTransform) -> float:
         """Fraction of the target's projected extent (its AABB's image box) inside the image."""
