@@ -47,6 +47,8 @@ def test_two_process_gloo(tmp_path: Path, tiny, sim_generator) -> None:  # type:
         "train.batch_size=1",
         "train.samples_per_epoch=4",
         "train.checkpoint_every=1",
+        "train.val_samples=3",  # uneven validation shards (2 + 1 batches) must not deadlock
+        "train.val_ao_sequences=3",
     ]
     mp.spawn(
         _worker, args=(2, _free_port(), over, str(tmp_path), sim_generator), nprocs=2, join=True

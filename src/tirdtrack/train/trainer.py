@@ -297,10 +297,11 @@ class Trainer:
             return contextlib.nullcontext()
         return torch.autocast(device_type=self.device.type, dtype=self.amp)
 
-    def _forward(self, batch: dict[str, Any]) -> dict[str, torch.Tensor]:
-        return self.net(
-            batch["template"], batch["search"], batch["template_mask"], batch["search_mask"]
-        )
+    def _forward(
+        self, batch: dict[str, Any], net: nn.Module | None = None
+    ) -> dict[str, torch.Tensor]:
+        net = self.net if net is None else net
+        return net(batch["template"], batch["search"], batch["template_mask"], batch["search_mask"])
 
     def step(self, batch: dict[str, Any]) -> dict[str, float]:
         """One optimisation step on one batch; returns the loss parts as floats."""
@@ -398,7 +399,9 @@ class Trainer:
         for batch in self._progress(loader, "validate"):
             batch = _to_device(batch, self.device)
             with self._autocast():
-                out = self._forward(batch)
+                # the unwrapped model: DDP's forward would sync buffers across ranks, and the
+                # validation shards may differ by one batch
+                out = self._forward(batch, self.model)
             pos = batch["label"] > 0.5
             if pos.any():
                 gt = gt_xyxy_clamped(batch["search_box"].float())
