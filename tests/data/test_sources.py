@@ -54,3 +54,31 @@ def test_simulator_cache_is_generated_once(tmp_path: Path) -> None:
         open_dataset(DatasetSpec("junk", sim_suite="val"), base_dir=tmp_path)
     with pytest.raises(ValueError, match="no sim_suite"):
         simulate_cache(DatasetSpec("x"), tmp_path / "x")
+
+
+def test_real_rgbt234_sequence_feeds_the_pair_pipeline(shared_data: Path) -> None:
+    # a real thermal sequence in a foreign layout (8-bit AGC frames): the phase-1 data path
+    from tirdtrack.config.schema import DataConfig
+    from tirdtrack.core.modality import InputEncoding
+    from tirdtrack.data import CropGeometry, build_pair_dataset
+
+    spec = DatasetSpec(str(shared_data / "rgbt234_diamond"))
+    datasets, weights = load_datasets([spec], ("tir",))
+    seq = datasets[0][0]
+    assert len(seq) == 454 and seq.has("tir")
+    ds = build_pair_dataset(
+        DataConfig(),
+        datasets,
+        weights,
+        CropGeometry(64, 128, 2.0, 4.0),
+        ("tir",),
+        InputEncoding(tir_mode="agc"),
+        samples=3,
+        seed=0,
+    )
+    for i in range(3):
+        item = ds[i]
+        assert item["search"]["tir"].shape == (1, 128, 128)
+        x, y, w, h = item["search_box"].tolist()
+        # the ~14x32 px pedestrian, cropped at factor 4 around a jittered box
+        assert 0.05 < w < 0.6 and 0.1 < h < 1.2 and -0.5 < x < 1.0 and -0.5 < y < 1.0
