@@ -33,6 +33,8 @@ def build_model(cfg: ModelConfig) -> TrackerNet:
     tcfg = cfg.transformer
     streams: dict[str, Stream] = {}
     channels: dict[str, int] = {}
+    # One backbone instance per stream: the paper's streams share an architecture and, after
+    # thermal transfer, initial weights, but are fine-tuned apart.
     for m in cfg.modalities:
         channels[m] = input_channels(m, cfg.encoding)
         backbone = build_backbone(cfg.backbone.name, cfg.backbone.trainable, cfg.backbone.frozen_bn)
@@ -67,5 +69,6 @@ def split_backbone_params(
     for name, p in model.named_parameters():
         if not p.requires_grad:
             continue
+        # Adapters and projections sit beside the backbone in each stream and train at base lr.
         (backbone if ".backbone." in f".{name}" else rest).append(p)
     return backbone, rest

@@ -86,11 +86,13 @@ def _split_config(cfg: Any) -> tuple[ModelConfig, Any]:
 
 def _atomic_write(path: Path, write: Any) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
+    # Same directory as the target, so os.replace is an atomic rename on one filesystem.
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
         with open(tmp, "wb") as f:
             write(f)
             f.flush()
+            # The data must be on disk before the rename makes it visible under the real name.
             os.fsync(f.fileno())
         os.replace(tmp, path)
     finally:
@@ -148,6 +150,7 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
 
 
 def _load_state(path: Path, model: TrackerNet, state: Mapping[str, torch.Tensor]) -> None:
+    # Checked here (not by load_state_dict) so the message names the file.
     ours = model.state_dict()
     missing = sorted(set(ours) - set(state))
     unexpected = sorted(set(state) - set(ours))
@@ -181,6 +184,7 @@ def export_safetensors(path: str | Path, model: TrackerNet, cfg: ModelConfig) ->
     meta = {"format": CHECKPOINT_FORMAT, "model_config": model_config_to_dict(cfg),
             "versions": versions()}
     text = json.dumps(meta, indent=2, sort_keys=True)
+    # safetensors stores dense, unshared buffers only.
     state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:

@@ -96,5 +96,6 @@ class SearchMerge(nn.Module):
         cat = torch.cat(maps, dim=1)
         if self.mode == "concat":
             return self.proj(cat)
+        # Softmax over modalities: per-pixel convex weights, so the scale of the map is kept.
         weights = self.proj(cat).softmax(dim=1)
         return (torch.stack(maps, dim=1) * weights.unsqueeze(2)).sum(1)

@@ -162,7 +162,10 @@ class TrackerNet(nn.Module):
                                          device=feat.device)
             pos = pos.flatten(2).permute(2, 0, 1).expand(-1, batch, -1)
             if self.modality_embed is not None:
+                # Both modalities share pixel positions; the embedding tells them apart. It joins
+                # the positions (queries/keys only), so values stay pure image features.
                 pos = pos + self.modality_embed.weight[i]
+            # Row-major tokens (k = r·W + c), sequence-first, as STARK's ``adjust``.
             toks.append(feat.flatten(2).permute(2, 0, 1))
             poss.append(pos)
             masks.append(fmask.flatten(1) if fmask is not None else None)
@@ -185,6 +188,7 @@ class TrackerNet(nn.Module):
         if first.dim() == 4:
             tok, pos, mask = self._tokens(template, template_mask)
             n = self.num_templates
+            # Encoded once and shared by every slot: identical to encoding duplicates.
             return TemplateCache((tok,) * n, (pos,) * n, (mask,) * n)
         if first.shape[1] != self.num_templates:
             raise ValueError(f"template: expected {self.num_templates} template slots, got "
@@ -232,10 +236,12 @@ class TrackerNet(nn.Module):
         """
         self._check(search, self.search_size, "search")
         x_tok, x_pos, x_mask = self._tokens(search, search_mask)
+        # Templates first, search last (STARK's merge_template_search): the heads read the tail.
         src = torch.cat([*cache.tokens, x_tok], 0)
         pos = torch.cat([*cache.pos, x_pos], 0)
         mask = None
         masks = [*cache.masks, x_mask]
+        # A key-padding mask only when some crop is padded; unpadded slots get all-False rows.
         if any(mk is not None for mk in masks):
             lengths = [t.shape[0] for t in (*cache.tokens, x_tok)]
             batch = x_tok.shape[1]

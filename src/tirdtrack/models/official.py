@@ -117,6 +117,8 @@ def _inert_reconstructor(cls: Any, base: Any, state: Any) -> _Inert:
     return obj
 
 
+# Everything torch needs to rebuild tensors and containers — none of these run user code (the
+# rebuild functions only wrap storages the zip/legacy reader already decoded).
 _ALLOWED: dict[tuple[str, str], Any] = {
     ("torch._utils", "_rebuild_tensor"): torch._utils._rebuild_tensor,
     ("torch._utils", "_rebuild_tensor_v2"): torch._utils._rebuild_tensor_v2,
@@ -143,6 +145,7 @@ class _RestrictedUnpickler(pickle.Unpickler):
             return _ALLOWED[(module, name)]
         if module == "torch" and isinstance(getattr(torch, name, None), torch.dtype):
             return getattr(torch, name)
+        # A fresh subclass per name keeps the refused name visible in logs and reprs.
         qualified = f"{module}.{name}"
         _RestrictedUnpickler.refused.add(qualified)
         return type(name, (_Inert,), {"_qualified": qualified})
@@ -201,6 +204,7 @@ def load_official_stark(path: str | Path) -> TrackerNet:
     """
     net = read_official_checkpoint(path)
     spatio_temporal = any(k.startswith("cls_head.") for k in net)
+    # ResNet-50 layer3 has blocks 0..5; ResNet-101 has 0..22.
     depth = 101 if "backbone.0.body.layer3.6.conv1.weight" in net else 50
     model = build_model(official_stark_config(spatio_temporal, depth))
     ours = model.state_dict()

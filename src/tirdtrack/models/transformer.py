@@ -32,6 +32,7 @@ class TransformerEncoderLayer(nn.Module):
     def forward(
         self, src: torch.Tensor, pos: torch.Tensor, key_padding_mask: torch.Tensor | None
     ) -> torch.Tensor:
+        # Positions join queries and keys only (DETR), never the values.
         qk = src + pos
         attn = self.self_attn(qk, qk, src, key_padding_mask=key_padding_mask, need_weights=False)[0]
         src = self.norm1(src + self.dropout1(attn))
@@ -127,6 +128,7 @@ class Transformer(nn.Module):
                                  for _ in range(enc_layers)])
         self.decoder = _Decoder([TransformerDecoderLayer(d_model, nhead, dim_feedforward, dropout)
                                  for _ in range(dec_layers)], d_model)
+        # DETR's _reset_parameters: biases, LayerNorms and the query keep PyTorch defaults.
         for p in self.parameters():
             if p.dim() > 1:
                 nn.init.xavier_uniform_(p)
@@ -151,6 +153,7 @@ class Transformer(nn.Module):
         batch = src.shape[1]
         query_pos = query_embed.unsqueeze(1).expand(-1, batch, -1)
         memory = self.encoder(src, pos, key_padding_mask)
+        # The decoder target starts at zero; the learned query enters only as query_pos.
         tgt = torch.zeros_like(query_pos)
         hs = self.decoder(tgt, memory, pos, query_pos, key_padding_mask)
         return hs, memory
