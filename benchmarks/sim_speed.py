@@ -37,9 +37,15 @@ def main() -> None:
         f"CPU: {os.cpu_count()} cores visible, OpenCV threads 1, "
         f"load average {os.getloadavg()[0]:.2f}\n"
     )
-    print("| scenario | people | frames/s wall | frames/s CPU | ms/frame CPU |")
-    print("|---|---|---|---|---|")
-    for name, seed in (("crossing", 1), ("walk", 4), ("occlusion", 2), ("ego_motion", 3)):
+    print("| scenario | people | floor mirror | frames/s wall | frames/s CPU | ms/frame CPU |")
+    print("|---|---|---|---|---|---|")
+    for name, seed in (
+        ("crossing", 1),
+        ("walk", 1),
+        ("walk", 4),
+        ("occlusion", 2),
+        ("ego_motion", 3),
+    ):
         spec = build_scenario(name, seed, n / 25 + 1)
         variants = (
             ("", Rig(), False),
@@ -51,9 +57,10 @@ def main() -> None:
                 continue
             sim = Simulator(spec, rig, seed=seed, agc=agc)
             wall, cpu = _rate(lambda sim=sim: sum(1 for _ in sim.frames(n)), n)
+            mirror = "yes" if "floor_reflection" in spec.tags else "no"
             print(
-                f"| {name}{rig_name} | {len(spec.scene.people)} | {wall:.0f} | {cpu:.0f} | "
-                f"{1000 / cpu:.1f} |"
+                f"| {name} (seed {seed}){rig_name} | {len(spec.scene.people)} | {mirror} | "
+                f"{wall:.0f} | {cpu:.0f} | {1000 / cpu:.1f} |"
             )
     # Breakdown on the two-person crossing scenario.
     spec = build_scenario("crossing", 1, n / 25 + 1)
@@ -67,9 +74,7 @@ def main() -> None:
         lambda: [sim.rig.thermal.counts(c["L"], sim._fpn, sim._vig, rng) for _ in range(n)], n
     )
     _, lidar = _rate(
-        lambda: [
-            sim.lidar_sector(s, j) for s in range(100, 100 + n // 2) for j in sim.fov_sectors
-        ],
+        lambda: [sim.lidar_sector(s, j) for s in range(100, 100 + n // 2) for j in sim.fov_sectors],
         n // 2,
     )
     print("\nBreakdown (crossing, CPU time):\n")
