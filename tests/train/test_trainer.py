@@ -153,3 +153,14 @@ def test_learning_curves_png(tmp_path: Path) -> None:
     (tmp_path / "p1" / "metrics.jsonl").write_text("{bad\n")
     with pytest.raises(ValueError, match="line 1"):
         read_metrics(tmp_path / "p1")
+
+
+@pytest.mark.gpu
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
+@pytest.mark.parametrize("amp", ["bf16", "fp16"])
+def test_amp_on_gpu(amp: str, tmp_path: Path, tiny, sim_generator) -> None:  # type: ignore[no-untyped-def]
+    cfg = load_config(CONFIGS / "tird_fast.yaml", [*tiny, f"train.amp={amp}", "train.device=cuda"])
+    res = train(cfg, out=tmp_path / "runs", base_dir=tmp_path, sim_generator=sim_generator)
+    assert res.epochs_done == 1 and torch.isfinite(torch.tensor(res.history[-1]["train/total"]))
+    extra = read_checkpoint(res.final_checkpoint)["extra"]  # type: ignore[arg-type]
+    assert (extra["scaler"] is not None) == (amp == "fp16")
