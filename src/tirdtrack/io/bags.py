@@ -359,6 +359,10 @@ def write_bag(
         )
         msgs.append((int(t_ns), "image", msg))
     msgs.sort(key=lambda m: m[0])
+    if msgs and msgs[0][0] < 0:
+        raise ValueError(
+            f"write_bag {path}: negative timestamp {msgs[0][0]} ns (bags store unsigned)"
+        )
     if ros_version == 1:
         from rosbags.rosbag1 import Writer as Writer1
 
