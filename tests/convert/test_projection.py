@@ -174,3 +174,21 @@ def test_parallax_filter_with_oblique_baseline() -> None:
     assert bleed.sum() >= 2
     occ = parallax_occluded(raw, cam, T_cam_lidar.t)
     assert occ[bleed].all() and not occ[raw.depth_m < 5].any()
+
+
+def test_kitti_frame_points_in_view_and_fill(shared_data) -> None:
+    # shared/data/README.md: ~20,300 LiDAR points fall inside the 1224x370 image (~4.5 % fill);
+    # the reference counts 20,259 points on 20,209 distinct pixels (the z-buffer keeps one each).
+    from tirdtrack.io.calibration import read_kitti_calib
+    from tirdtrack.io.pointcloud import read_kitti_bin
+
+    root = shared_data / "kitti_000000"
+    calib = read_kitti_calib(root / "calib.txt", 1224, 370)
+    xyz = read_kitti_bin(root / "velodyne.bin").xyz
+    _, valid = calib.camera.project(calib.T_cam_lidar.apply(xyz))
+    assert abs(int(valid.sum()) - 20_259) <= 30
+    proj = project_points(xyz, calib.camera, calib.T_cam_lidar, min_range_m=0.0, max_range_m=1e3)
+    assert abs(len(proj) - 20_209) <= 30
+    assert len(proj) / (1224 * 370) == pytest.approx(0.0446, abs=0.001)
+    d = proj.to_image(370, 1224)
+    assert d[d > 0].min() > 4.0 and d.max() < 81.0  # HDL-64E returns in front of the camera
