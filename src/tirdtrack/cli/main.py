@@ -30,6 +30,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("depth", "tirdtrack.cli.depth_cmd", "one point cloud + calibration → metric depth PNG"),
     ("train", "tirdtrack.cli.train_cmd", "train one stage (config + --init/--resume) into runs/"),
     ("demo", "tirdtrack.cli.demo_cmd", "simulate a hard sequence, track it with the shipped model"),
+    ("model", "tirdtrack.cli.model_cmd", "model info, official STARK import, safetensors export"),
 )
 
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130

@@ -13,7 +13,7 @@ from .heads import CornerHead, ScoreHead, SearchMerge
 from .net import AdaptationLayer, ChannelReplicate, Stream, TrackerNet
 from .transformer import Transformer
 
-__all__ = ["build_model", "split_backbone_params"]
+__all__ = ["build_model", "split_backbone_params", "summarize"]
 
 
 def _input_layer(modality: str, channels: int, cfg: ModelConfig) -> nn.Module:
@@ -72,3 +72,27 @@ def split_backbone_params(
         # Adapters and projections sit beside the backbone in each stream and train at base lr.
         (backbone if ".backbone." in f".{name}" else rest).append(p)
     return backbone, rest
+
+
+def summarize(model: TrackerNet) -> dict[str, object]:
+    """Architecture facts for ``tirdtrack model info`` and logs: modalities, crop geometry,
+    parameter counts (total, trainable, per top-level part) and the fp32 state-dict size."""
+    parts: dict[str, int] = {}
+    for name, p in model.named_parameters():
+        head = name.split(".")[0]
+        part = ".".join(name.split(".")[:3]) if head == "streams" else head
+        parts[part] = parts.get(part, 0) + p.numel()
+    return {
+        "modalities": list(model.modalities),
+        "in_channels": dict(model.in_channels),
+        "backbone": model.streams[model.modalities[0]].backbone.name,
+        "template": f"{model.template_size} px, factor {model.template_factor}",
+        "search": f"{model.search_size} px, factor {model.search_factor}",
+        "num_templates": model.num_templates,
+        "score_head": model.has_score_head,
+        "parameters": sum(p.numel() for p in model.parameters()),
+        "trainable": sum(p.numel() for p in model.parameters() if p.requires_grad),
+        "state_dict_mb": sum(t.numel() * t.element_size() for t in model.state_dict().values())
+        / 1e6,
+        "parts": parts,
+    }
