@@ -138,7 +138,7 @@ def build_sequence(
     if n == 0:
         raise ValueError(f"{src_name}: no thermal frames")
     if np.any(np.diff(t_f) < 0):
-        raise ValueError("thermal frame times are not in order")
+        raise ValueError(f"{src_name}: thermal frame times are not in order")
     cam = calib.camera
     if boxes is not None:
         gt = np.asarray(boxes, dtype=np.float64)
@@ -150,7 +150,7 @@ def build_sequence(
             gt[0] = np.asarray(first_box, dtype=np.float64).reshape(4)
 
     # Pass 1: the sweeps' rotation period and the per-frame sync statistics of in-view points.
-    clouds_list_period = estimate_rotation_period_ns(_head(source.clouds(), 8))
+    period_ns = estimate_rotation_period_ns(_head(source.clouds(), 8))
     sync_err = np.full(n, np.nan)
     sync_max = np.full(n, np.nan)
     n_view = np.zeros(n, dtype=np.int32)
@@ -159,8 +159,8 @@ def build_sequence(
         t_f,
         source.clouds(),
         clock_offset_ns=calib.clock_offset_ns,
-        rotation_period_ns=clouds_list_period,
-        trajectory=None,
+        rotation_period_ns=period_ns,
+        trajectory=trajectory,
     ):
         per_point &= sp.per_point_times
         proj = _project(sp.xyz, calib, opts)
@@ -171,8 +171,8 @@ def build_sequence(
             sync_max[sp.frame_index] = st["abs_max_ns"]
     if not n_view.any():
         raise ValueError(
-            "no LiDAR point falls into the thermal image in any frame: check T_cam_lidar, the "
-            "clock offset and that the LiDAR and camera streams overlap in time"
+            f"{src_name}: no LiDAR point falls into the thermal image in any frame: check "
+            "T_cam_lidar, the clock offset and that the LiDAR and camera streams overlap in time"
         )
     gap = beam_gap_px(cam, opts.beam_spacing_deg)
 
@@ -181,7 +181,7 @@ def build_sequence(
             t_f,
             source.clouds(),
             clock_offset_ns=calib.clock_offset_ns,
-            rotation_period_ns=clouds_list_period,
+            rotation_period_ns=period_ns,
             trajectory=trajectory,
         )
         guides = source.frames() if opts.mode == "guided" else iter(lambda: None, 0)
@@ -221,7 +221,7 @@ def build_sequence(
         )
     ok = np.isfinite(sync_err)
     sync_summary = {
-        "rotation_period_ns": int(clouds_list_period),
+        "rotation_period_ns": int(period_ns),
         "per_point_times": bool(per_point),
         "clock_offset_ns": int(calib.clock_offset_ns),
         "frames_with_lidar": int(ok.sum()),
