@@ -93,3 +93,20 @@ def test_simulated_people_within_10_m() -> None:
         errs.append(abs(loc.range_m - truth))
     assert len(errs) >= 4
     assert np.median(errs) <= 0.15
+
+
+def test_kitti_robust_to_loose_and_shifted_boxes(shared_data: Path) -> None:
+    # A tracker's box is not the label: shift by up to 15 % and scale 0.8-1.4x.
+    root = shared_data / "kitti_000000"
+    calib = read_kitti_calib(root / "calib.txt", 1224, 370)
+    depth = points_to_depth(
+        read_kitti_bin(root / "velodyne.bin").xyz, calib.camera, calib.T_cam_lidar
+    )
+    box = np.array([712.40, 143.00, 810.73 - 712.40, 307.92 - 143.00])
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        s = rng.uniform(0.8, 1.4)
+        dx, dy = rng.uniform(-0.15, 0.15, 2) * box[2:]
+        w, h = box[2] * s, box[3] * s
+        b = np.array([box[0] + box[2] / 2 + dx - w / 2, box[1] + box[3] / 2 + dy - h / 2, w, h])
+        assert localize(b, depth, calib.camera).depth_m == pytest.approx(8.41, abs=0.3)
