@@ -267,12 +267,12 @@ class Capsule:
         out = np.full(np.shape(disc), np.inf, dtype=np.float32)
         # Only rays that meet the infinite cylinder can meet the capsule inside it: finish the
         # test on those few (a limb covers a small part of its own bounding rectangle).
-        idx = np.flatnonzero(disc >= 0)
-        if idx.size == 0:
+        sel = disc >= 0
+        if not sel.any():
             return out
 
         def take(v):
-            return np.ravel(v)[idx] if np.ndim(v) else v
+            return v[sel] if np.ndim(v) else v
 
         disc, qa, qb, wu, du, dd = (take(v) for v in (disc, qa, qb, wu, du, dd))
         wx, wy, wz, dx, dy, dz = (take(v) for v in (wx, wy, wz, dx, dy, dz))
@@ -291,7 +291,7 @@ class Capsule:
             sdisc = sb * sb - dd * sc
             t_cap = (-sb - np.sqrt(sdisc)) / dd
             cap = (sdisc >= 0) & (t_cap > _EPS)
-        out.reshape(-1)[idx] = np.where(body, t_cyl, np.where(cap, t_cap, np.inf))
+        out[sel] = np.where(body, t_cyl, np.where(cap, t_cap, np.inf))
         return out
 
 
@@ -320,11 +320,10 @@ class Ellipsoid:
         qc = lo[0] * lo[0] + lo[1] * lo[1] + lo[2] * lo[2] - _F32(1.0)
         disc = qb * qb - qa * qc
         out = np.full(np.shape(disc), np.inf, dtype=np.float32)
-        idx = np.flatnonzero(disc >= 0)
-        if idx.size:
-            qa_, qb_ = np.ravel(qa)[idx], np.ravel(qb)[idx]
-            t = (-qb_ - np.sqrt(np.ravel(disc)[idx])) / qa_
-            out.reshape(-1)[idx] = np.where(t > _EPS, t, np.inf)
+        sel = disc >= 0
+        if sel.any():
+            t = (-qb[sel] - np.sqrt(disc[sel])) / qa[sel]
+            out[sel] = np.where(t > _EPS, t, np.inf)
         return out
 
 

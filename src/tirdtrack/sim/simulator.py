@@ -217,6 +217,7 @@ class Simulator:
         self._people_L = self._people_radiance()
         floor = spec.scene.room_materials[_FLOOR_ID]
         self._mirror_gain = float((1 - floor.emissivity) * floor.specular)
+        self._L_amb = scene_radiance(spec.scene.ambient_c, 1.0, spec.scene.ambient_c)
         #: LiDAR sectors cast for the camera (those that can fall in its field of view).
         self.fov_sectors = self._camera_sectors()
 
@@ -320,6 +321,8 @@ class Simulator:
                 Lh = L[head]
                 Lh[hair] = self._people_L[100 * k + 99]
                 L[head] = Lh
+            L_amb = self._L_amb
+            L[front] = L_amb + self._grazing(grid, both, front, posed) * (L[front] - L_amb)
             # Apparent temperature of a grey body = brightness temperature of its radiance.
             temp[front] = radiance_to_temp_c(L[front])
         if self._mirror_gain > 0 and posed:
@@ -335,6 +338,51 @@ class Simulator:
             "T_wc": T_wc,
             "posed": posed,
         }
+
+    def _grazing(
+        self, grid: RayGrid, both: HitBuffer, front: np.ndarray, posed: list
+    ) -> np.ndarray:
+        """Directional emissivity of people's surfaces: ``ε(θ)/ε(0)`` for each ``front`` pixel.
+
+        Skin and cloth are dielectrics whose emissivity falls at grazing view angles; with a
+        Schlick-style reflectance ``ρ(θ) = ρ0 + (1 − ρ0)(1 − cos θ)⁵`` this is
+        ``1 − (1 − cos θ)⁵``: flat up to ~60°, then dropping, which darkens a body's silhouette
+        as in real thermal video. Normals are analytic (capsule: from the nearest axis point;
+        ellipsoid: the gradient of its quadratic form), computed for all pixels at once from
+        per-part tables.
+        """
+        n_parts = 100 * len(posed)
+        kind = np.zeros(n_parts, bool)  # True: ellipsoid
+        a = np.zeros((n_parts, 3))
+        ax = np.zeros((n_parts, 3))
+        A = np.zeros((n_parts, 3, 3))
+        for k, (prims, _) in enumerate(posed):
+            for j, p in enumerate(prims):
+                i = 100 * k + j
+                if isinstance(p, Capsule):
+                    a[i], ax[i] = p.p0, np.subtract(p.p1, p.p0)
+                else:
+                    kind[i], a[i] = True, p.center
+                    R = np.asarray(p.R)
+                    A[i] = (R / np.square(p.semi_axes)) @ R.T
+        idx = np.flatnonzero(front)
+        pid = both.ids.ravel()[idx] - PERSON_ID0
+        t = both.t.ravel()[idx].astype(np.float64)
+        d = np.stack([grid.dx.ravel()[idx], grid.dy.ravel()[idx], grid.dz.ravel()[idx]], -1)
+        o = np.array([grid.ox, grid.oy, grid.oz], dtype=np.float64)
+        w = o + t[:, None] * d - a[pid]
+        n = w.copy()
+        ell = kind[pid]
+        cap = ~ell
+        axp = ax[pid[cap]]
+        wc = w[cap]
+        s_ = np.clip(np.sum(wc * axp, -1) / np.maximum(np.sum(axp * axp, -1), 1e-12), 0.0, 1.0)
+        n[cap] = wc - s_[:, None] * axp
+        n[ell] = np.einsum("nij,nj->ni", A[pid[ell]], w[ell])
+        cos = np.abs(np.sum(n * d, -1)) / np.maximum(
+            np.linalg.norm(n, axis=-1) * np.linalg.norm(d, axis=-1), 1e-12
+        )
+        return (1.0 - (1.0 - np.clip(cos, 0.0, 1.0)) ** 5).astype(np.float32)
 
     def _add_floor_reflections(
         self,
@@ -363,8 +411,8 @@ class Simulator:
             cast_into(mirror, grid, flipped, [PERSON_ID0 + 100 * k + j for j in range(N_PARTS)])
         m = (static.ids == _FLOOR_ID) & ~front & (mirror.ids >= 0)
         if m.any():
-            L_amb = scene_radiance(self.spec.scene.ambient_c, 1.0, self.spec.scene.ambient_c)
-            L[m] += self._mirror_gain * (self._people_L[mirror.ids[m] - PERSON_ID0] - L_amb)
+            L_people = self._people_L[mirror.ids[m] - PERSON_ID0]
+            L[m] += self._mirror_gain * (L_people - self._L_amb)
             temp[m] = radiance_to_temp_c(L[m])
 
     def _in_view_fraction(self, prims: list, T_wc: RigidTransform) -> float:
