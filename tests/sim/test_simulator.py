@@ -186,3 +186,16 @@ def test_polished_floor_mirrors_the_person() -> None:
     # 0.1 × 0.9 of the person–room radiance difference: a mirror image ~0.5–1 K warm.
     assert gain.size > 10 and 0.3 < float(gain.max()) < 2.0
     assert float(np.abs(shiny.temp_c - matte.temp_c)[: y + h - 3].max()) < 1e-4
+
+
+def test_silhouette_edges_are_cooler_than_the_centre() -> None:
+    spec = _manual_spec([(0.0, 3.0, 0.0), (1.0, 3.0, 0.0)])
+    f = Simulator(spec, Rig(), seed=1).frame(0)
+    torso = f.ids == PERSON_ID0 + 2
+    rows = np.flatnonzero(torso.sum(1) > 10)
+    r = rows[len(rows) // 2]
+    cols = np.flatnonzero(torso[r])
+    centre = f.temp_c[r, cols[len(cols) // 2]]
+    edge = min(f.temp_c[r, cols[0]], f.temp_c[r, cols[-1]])
+    # Same cloth temperature everywhere; the grazing view at the rim emits less.
+    assert centre - edge > 0.3
