@@ -191,11 +191,13 @@ def test_polished_floor_mirrors_the_person() -> None:
 def test_silhouette_edges_are_cooler_than_the_centre() -> None:
     spec = _manual_spec([(0.0, 3.0, 0.0), (1.0, 3.0, 0.0)])
     f = Simulator(spec, Rig(), seed=1).frame(0)
-    torso = f.ids == PERSON_ID0 + 2
-    rows = np.flatnonzero(torso.sum(1) > 10)
-    r = rows[len(rows) // 2]
-    cols = np.flatnonzero(torso[r])
-    centre = f.temp_c[r, cols[len(cols) // 2]]
-    edge = min(f.temp_c[r, cols[0]], f.temp_c[r, cols[-1]])
-    # Same cloth temperature everywhere; the grazing view at the rim emits less.
-    assert centre - edge > 0.3
+    centre_col = f.box_xywh[0] + f.box_xywh[2] / 2
+    for part in (8, 9):  # the thighs: their outer rims are silhouette against the room
+        limb = f.ids == PERSON_ID0 + part
+        rows = np.flatnonzero(limb.sum(1) > 3)
+        r = rows[len(rows) // 2]
+        cols = np.flatnonzero(limb[r])
+        outer = cols[0] if cols[0] < centre_col else cols[-1]
+        middle = cols[len(cols) // 2]
+        # Same cloth temperature; the grazing view at the rim emits less.
+        assert f.temp_c[r, middle] - f.temp_c[r, outer] > 0.3
