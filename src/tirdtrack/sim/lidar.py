@@ -117,6 +117,7 @@ class Vlp16:
     def sector_firings(self, sweep: int, sector: int) -> tuple[int, int]:
         """Global firing-sequence indices ``[k0, k1)`` of ``sector`` (0..11) of ``sweep``."""
         P = self.firings_per_sweep
+        # A firing belongs to the sector its start azimuth falls in; ceil keeps sectors disjoint.
         k0 = int(np.ceil((sweep + sector / N_SECTORS) * P - 1e-9))
         k1 = int(np.ceil((sweep + (sector + 1) / N_SECTORS) * P - 1e-9))
         return k0, k1
@@ -168,6 +169,7 @@ class Vlp16:
         noise = rng.standard_normal(shape) * self.range_noise_m
         u_drop = rng.random(shape)
         u_int = rng.random(shape)
+        # The sensor reports range in 2 mm steps (uint16 × 2 mm in the packet).
         r = np.rint((true_range_m + noise) / self.distance_lsb_m) * self.distance_lsb_m
         keep = (
             np.isfinite(true_range_m)

@@ -124,6 +124,7 @@ def random_person(
     Clothing surface temperature is ``T_amb + k·(T_skin − T_amb)`` with ``k`` from 0.15 (an
     insulating jacket) to 0.6 (a thin shirt); ``insulation`` (0..1) fixes it, else it is random.
     """
+    # Skin temperature follows the room a little (vasodilation in a warm room).
     skin = float(rng.uniform(33.0, 34.5)) + max(0.0, ambient_c - 26.0) * 0.25
     ins = float(rng.uniform(0.0, 1.0)) if insulation is None else insulation
     k_upper = 0.6 - 0.45 * ins
@@ -255,6 +256,8 @@ class Person:
         s = self.spec
         h, w = s.height_m, s.width_scale
         k = h / 1.75  # body proportions scale with height, girth with width_scale too
+        # Swing amplitude grows with speed (a stroll swings less than a brisk walk) and vanishes
+        # when seated; the angles are typical sagittal-plane gait ranges.
         a = float(np.clip(p.speed / 1.2, 0.0, 1.0)) * (1 - p.sit)
         ph = p.phase
         hip_swing = np.deg2rad(24) * a * np.sin(ph)

@@ -44,6 +44,7 @@ _T_MIN_C, _T_MAX_C, _T_STEP = -60.0, 400.0, 0.02
 @lru_cache(maxsize=4)
 def _lut(band_um: tuple[float, float] = (7.5, 14.0)) -> tuple[np.ndarray, np.ndarray]:
     temps_c = np.arange(_T_MIN_C, _T_MAX_C + _T_STEP, _T_STEP)
+    # 241 wavelengths (25 nm steps): the trapezoid error is far below the NETD at every T.
     lam = np.linspace(band_um[0], band_um[1], 241) * 1e-6
     T = temps_c[:, None] + 273.15
     spectral = _C1 / lam**5 / np.expm1(_C2 / (lam * T))
@@ -114,6 +115,7 @@ class ThermalSensor:
     def fixed_pattern(self, height: int, width: int, rng: np.random.Generator) -> np.ndarray:
         """``(H, W)`` float32 kelvin offsets, drawn once per sequence (the camera's FPN)."""
         pix = rng.standard_normal((height, width), dtype=np.float32) * np.float32(self.fpn_pixel_k)
+        # Bolometer arrays are read out per column, so residual offsets have a column stripe.
         col = rng.standard_normal((1, width), dtype=np.float32) * np.float32(self.fpn_column_k)
         return pix + col
 
@@ -132,8 +134,11 @@ class ThermalSensor:
         rng: np.random.Generator,
     ) -> np.ndarray:
         """Scene radiance ``(H, W)`` → raw counts ``(H, W)`` uint16 (centikelvin, TLinear)."""
+        # Optics blur and vignetting act on the photon flux, so on radiance, not on temperature:
+        # a hot face next to a cool wall blurs towards the mean radiance, not the mean °C.
         L = cv2.GaussianBlur(radiance, (0, 0), self.psf_sigma_px, borderType=cv2.BORDER_REFLECT)
         temp_c = radiance_to_temp_c(L * vignetting_gain)
+        # Detector noise is specified as an NETD, i.e. in kelvin at the scene: add it there.
         noise = rng.standard_normal(temp_c.shape, dtype=np.float32) * np.float32(self.netd_k)
         kelvin = temp_c + fpn_k + noise - np.float32(COUNTS_TO_C_OFFSET)
         return np.clip(np.rint(kelvin / np.float32(COUNTS_TO_C_GAIN)), 0, 65535).astype(np.uint16)

@@ -82,6 +82,8 @@ def render_rgb(
     img[emits] = light_scale * 3.0
     if window > 0:
         img[ids == 1] = window  # the far wall (x-hi face) is a bright window
+    # Auto-exposure: the gain lifts the signal and the read noise alike, so a dark scene turns
+    # into noise rather than into a clean but dim image.
     img = img * gain
     img = img + rng.standard_normal(img.shape).astype(np.float32) * noise * gain
     img = np.clip(img, 0, 1) ** (1 / 2.2)

@@ -200,6 +200,8 @@ class Simulator:
         xn, yn = self.camera.undistort_normalized(
             (u - self.camera.cx) / self.camera.fx, (v - self.camera.cy) / self.camera.fy
         )
+        # Each pixel's ray goes through its undistorted normalised coordinates, so the rendered
+        # image carries the lens distortion that projection with the same K, D undoes exactly.
         self._dirs_cam = np.stack([xn, yn, np.ones_like(xn)], -1)  # z = 1: t is the depth
         self._cam_bounds = (xn.min(0), xn.max(0), yn.min(1), yn.max(1))
         self._static_prims, self._static_ids = spec.scene.static_primitives()
@@ -290,6 +292,8 @@ class Simulator:
                 self._static_cache = (static, static_temp, static_L)
         people = self.spec.scene.people
         posed = [p.primitives(t_s) for p in people]
+        # The target first, alone: its own pixel count is the visible fraction's denominator;
+        # the bystanders are then z-buffered on top of a copy.
         alone = HitBuffer.empty(grid.shape)
         if posed:
             cast_into(alone, grid, posed[0][0], [PERSON_ID0 + j for j in range(N_PARTS)])
@@ -469,7 +473,8 @@ class Simulator:
         t_ns, az = L.firing_grid(k0, k1)
         dL = L.directions(az)
         zoff = L.ring_z_offsets_m()[:, None]
-        yaw, org = self._lidar_poses(t_ns[0] * 1e-9)  # pose per firing sequence
+        # The robot's pose per firing sequence: a driving robot smears a sweep as a real one does.
+        yaw, org = self._lidar_poses(t_ns[0] * 1e-9)
         c, s = np.cos(yaw)[None], np.sin(yaw)[None]
         dx = (c * dL[..., 0] - s * dL[..., 1]).astype(np.float32)
         dy = (s * dL[..., 0] + c * dL[..., 1]).astype(np.float32)
@@ -486,6 +491,7 @@ class Simulator:
         yp = np.array([0.0, 0.0, -1.0])
         R_pl = np.stack([np.cross(yp, zp), yp, zp])
         R_wl = rot_z(float(yaw[mid]))
+        # Per-ray origins move with the robot within the sector: pad the culling rectangles.
         grid = RayGrid(
             dx,
             dy,
@@ -588,6 +594,8 @@ class Simulator:
         t_ns = self.frame_t_ns(index)
         t_s = t_ns * 1e-9
         cam = self.render_camera(t_s)
+        # A generator per frame (not one per sequence): frame i is the same whether or not the
+        # frames before it were rendered, which keeps random access and --rgb runs identical.
         rng = np.random.default_rng([self.seed, _STREAM_FRAME, index])
         tir = self.rig.thermal.counts(cam["L"], self._fpn, self._vig, rng)
         vis = cam["vis"]
@@ -602,6 +610,8 @@ class Simulator:
             xyz = T_wc.inverse().apply(np.asarray(torso.center))
             if n_alone:
                 frac = n_vis / n_alone * self._in_view_fraction(posed[0][0], T_wc)
+        # Under 10 % visible the target counts as absent (benchmark convention: a sliver of a
+        # sleeve is not a trackable target, and trackers should be scored for saying so).
         if n_vis and frac >= 0.1:
             rows = np.flatnonzero(vis.any(axis=1))
             cols = np.flatnonzero(vis.any(axis=0))

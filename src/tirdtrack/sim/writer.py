@@ -158,6 +158,7 @@ def simulate_sequence(
             },
         },
     )
+    # The project's own writer, so the sequence is validated and laid out like any other.
     write_sequence(
         out,
         meta,
