@@ -131,6 +131,27 @@ def _extend_top(inv: np.ndarray, band: int | None = None) -> np.ndarray:
     return inv
 
 
+def _fill_remaining(out: np.ndarray, radius: int = 15) -> np.ndarray:
+    """Fill the holes left at the end with the nearest surface in a ``(2r+1)²`` window.
+
+    Only the bounding box of the holes (plus the radius) is processed, which gives the same result
+    as a full-image dilation: usually a few dozen pixels remain (columns without returns near the
+    bottom) and a full 31×31 pass would cost more than the rest of the completion. Modifies and
+    returns ``out``.
+    """
+    holes = out <= 0
+    rows = np.flatnonzero(holes.any(axis=1))
+    if rows.size == 0:
+        return out
+    cols = np.flatnonzero(holes.any(axis=0))
+    H, W = out.shape
+    r0, r1 = max(0, int(rows[0]) - radius), min(H, int(rows[-1]) + radius + 1)
+    c0, c1 = max(0, int(cols[0]) - radius), min(W, int(cols[-1]) + radius + 1)
+    k = np.ones((2 * radius + 1, 2 * radius + 1), np.uint8)
+    out[r0:r1, c0:c1] = _reinvert(_fill_empty(_invert(out[r0:r1, c0:c1]), k))
+    return out
+
+
 def _occupied_rows(sparse: np.ndarray) -> np.ndarray:
     """Indices of the rows holding at least one sample."""
     return np.flatnonzero(sparse.max(axis=1) > 0)
@@ -242,9 +263,7 @@ def complete_depth(
         inv = _extend_top(inv, int(occ[0]) + kh + int(2 * beam_gap))
     out = _reinvert(inv)
     if occ is not None:
-        out = _extend_bottom_inverse_linear(out, d, min_depth_m, beam_gap, occ)
-        if not out.all():
-            out = _reinvert(_fill_empty(_invert(out), np.ones((31, 31), np.uint8)))
+        out = _fill_remaining(_extend_bottom_inverse_linear(out, d, min_depth_m, beam_gap, occ))
     return out
 
 
