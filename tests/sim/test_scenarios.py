@@ -15,9 +15,10 @@ def test_suite_is_balanced_and_deterministic() -> None:
     plan = suite_plan("train", 3, 18)
     assert Counter(s for _, s, _ in plan) == {name: 2 for name in SCENARIOS}
     assert plan == suite_plan("train", 3, 18)
-    assert [n for n, _, _ in plan][:2] != [n for n, _, _ in suite_plan("train", 4, 18)][:2] or (
-        [s for _, _, s in plan] != [s for _, _, s in suite_plan("train", 4, 18)]
-    )
+    # Another suite seed: other sequence seeds (other scenes), still balanced.
+    other = suite_plan("train", 4, 18)
+    assert not {s for _, _, s in plan} & {s for _, _, s in other}
+    assert Counter(s for _, s, _ in other) == {name: 2 for name in SCENARIOS}
     assert all(name.startswith("train_") and name.endswith(scn) for name, scn, _ in plan)
 
 
