@@ -54,12 +54,56 @@ def test_sequence_with_raw_streams_is_byte_identical_twice(tmp_path: Path) -> No
     assert seq.meta.tir.counts_to_c_gain == 0.01
     assert set(seq.per_frame) == {"visible_fraction", "visible_px", "target_xyz_cam"}
     assert (outs[0] / "depth_true" / "000003.png").is_file()
-    cloud = read_npy(outs[0] / "raw" / "lidar" / "000000.npy")
+    first_sweep = sorted((outs[0] / "raw" / "lidar").glob("*.npy"), key=lambda p: int(p.stem))[0]
+    cloud = read_npy(first_sweep)
+    assert cloud.time_s is not None and 0.0 <= cloud.time_s.min() < cloud.time_s.max() < 0.1
     # A full 360° sweep indoors: nearly every one of 16 × ~1808 firings returns.
     assert 25_000 < len(cloud) < 29_000 and cloud.ring is not None
     calib = load_calibration(outs[0] / "raw" / "calibration.yaml")
     np.testing.assert_allclose(calib.T_cam_lidar.t, seq.meta.T_cam_lidar.t)
     assert len((outs[0] / "raw" / "thermal" / "times.csv").read_text().splitlines()) == 5
+    assert (outs[0] / "raw" / "thermal" / "40000000.png").is_file()  # stems are t_ns
+
+
+def test_raw_streams_convert_back_to_the_same_depth(tmp_path: Path) -> None:
+    """simulator → raw log → ``tirdtrack convert`` gives the simulator's own depth maps."""
+    seq = tmp_path / "seq"
+    assert (
+        main(
+            [
+                "simulate",
+                "--scenario",
+                "walk",
+                "--seed",
+                "2",
+                "--frames",
+                "6",
+                "--out",
+                str(seq),
+                "--raw",
+            ]
+        )
+        == 0
+    )
+    conv = tmp_path / "converted"
+    assert (
+        main(
+            [
+                "convert",
+                str(seq / "raw"),
+                "--calib",
+                str(seq / "raw" / "calibration.yaml"),
+                "-o",
+                str(conv),
+            ]
+        )
+        == 0
+    )
+    a, b = read_sequence(seq), read_sequence(conv)
+    assert len(b) == 6
+    for i in range(6):
+        np.testing.assert_array_equal(a.load("tir", i), b.load("tir", i))
+        np.testing.assert_array_equal(a.load("depth", i), b.load("depth", i))
 
 
 def test_suite_writes_list_and_balanced_names(tmp_path: Path) -> None:

@@ -27,6 +27,7 @@ __all__ = [
     "FIRING_CYCLE_NS",
     "LASER_STEP_NS",
     "POINT_DTYPE",
+    "RAW_POINT_DTYPE",
     "RING_OF_LASER",
     "Z_OFFSETS_MM",
     "Vlp16",
@@ -61,6 +62,20 @@ LASER_STEP_NS = 2_304
 SECTOR_DEG = 30.0
 N_SECTORS = int(360 / SECTOR_DEG)
 
+#: A point as written to raw sweep files: POINT_DTYPE plus ``time``, seconds after the sweep
+#: stamp (the per-point time field ``tirdtrack.io.pointcloud`` reads).
+RAW_POINT_DTYPE = np.dtype(
+    [
+        ("x", "<f4"),
+        ("y", "<f4"),
+        ("z", "<f4"),
+        ("intensity", "<f4"),
+        ("ring", "<u2"),
+        ("time", "<f8"),
+        ("t_ns", "<i8"),
+        ("label", "<i2"),
+    ]
+)
 #: One point of a sweep: LiDAR frame metres at its firing time, calibrated reflectivity (0–255),
 #: ring, absolute firing time (ns), and the simulator's label (−1 static, 0 target, k person k).
 POINT_DTYPE = np.dtype(

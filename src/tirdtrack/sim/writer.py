@@ -7,11 +7,13 @@ LiDAR depth, optional ``rgb/``, ``groundtruth.txt``, ``per_frame.npz`` (``visibl
 ``meta.json``. The simulator adds ``depth_true/NNNNNN.png`` (dense true camera-z depth, uint16 mm,
 0 = nothing), declared in ``meta.extra["depth_true"]``.
 
-``raw/`` (with ``raw=True``): ``thermal/NNNNNN.png`` uint16 counts and ``thermal_agc/NNNNNN.png``
-uint8 AGC video with ``thermal/times.csv`` (``index,t_ns``); ``lidar/NNNNNN.npy`` one full sweep
-each (structured :data:`~tirdtrack.sim.lidar.POINT_DTYPE`: x, y, z, intensity, ring, t_ns,
-label) with ``lidar/sweeps.csv`` (``file,sweep,t_first_ns,t_last_ns,n_points``); and
-``calibration.yaml`` in the format of :mod:`tirdtrack.io.calibration`.
+``raw/`` (with ``raw=True``) is a robot-log folder that ``tirdtrack convert`` reads
+(:func:`tirdtrack.convert.build.folder_source`; file stems are integer nanosecond timestamps):
+``thermal/<t_ns>.png`` uint16 counts and ``thermal_agc/<t_ns>.png`` uint8 AGC video, with
+``thermal/times.csv`` (``index,t_ns``); ``lidar/<stamp_ns>.npy``, one full sweep each
+(structured :data:`~tirdtrack.sim.lidar.RAW_POINT_DTYPE`: x, y, z, intensity, ring, time — s
+after the stamp —, t_ns, label), with ``lidar/sweeps.csv``; and ``calibration.yaml`` in the
+format of :mod:`tirdtrack.io.calibration`. Converting ``raw/`` reproduces ``depth/``.
 
 Nothing written depends on the wall clock, so the same call twice gives identical bytes.
 """
@@ -29,6 +31,7 @@ from tirdtrack.io.calibration import Calibration, save_calibration
 from tirdtrack.io.images import write_image
 from tirdtrack.io.sequence_folder import frame_name, write_sequence
 
+from .lidar import POINT_DTYPE, RAW_POINT_DTYPE
 from .radiometry import tir_encoding
 from .scenarios import build_scenario, suite_plan
 from .simulator import Rig, Simulator
@@ -105,8 +108,9 @@ def simulate_sequence(
         true_mm = np.clip(np.rint(f.depth_true_m * 1000.0), 0, 65535).astype(np.uint16)
         write_image(out / DEPTH_TRUE_DIR / frame_name(i), true_mm)
         if raw:
-            write_image(out / "raw" / "thermal" / frame_name(i), f.tir)
-            write_image(out / "raw" / "thermal_agc" / frame_name(i), f.agc)
+            # Log layout: file stems are timestamps in ns (what `tirdtrack convert` reads).
+            write_image(out / "raw" / "thermal" / f"{f.t_ns}.png", f.tir)
+            write_image(out / "raw" / "thermal_agc" / f"{f.t_ns}.png", f.agc)
     camera = sim.camera
     meta = SequenceMeta(
         name=name or out.name,
@@ -193,11 +197,19 @@ def _command(scenario: str, seed: int, n: int, rgb: str | None, raw: bool) -> st
 def _write_raw(raw: Path, sim: Simulator, n_frames: int, t_ns: list[int]) -> None:
     lines = ["index,t_ns"] + [f"{i},{t}" for i, t in enumerate(t_ns)]
     (raw / "thermal" / "times.csv").write_text("\n".join(lines) + "\n")
-    rows = ["file,sweep,t_first_ns,t_last_ns,n_points"]
-    for k, (s, pts) in enumerate(sim.sweeps(n_frames)):
-        fname = f"{k:06d}.npy"
-        np.save(raw / "lidar" / fname, pts, allow_pickle=False)
-        rows.append(f"{fname},{s},{int(pts['t_ns'][0])},{int(pts['t_ns'][-1])},{len(pts)}")
+    rows = ["file,sweep,stamp_ns,t_first_ns,t_last_ns,n_points"]
+    L = sim.rig.lidar
+    for s, pts in sim.sweeps(n_frames):
+        # Stamp = the sweep's nominal start (cut angle); per-point "time" is relative to it.
+        stamp = round(L.t0_ns + s * L.sweep_ns)
+        out = np.empty(len(pts), RAW_POINT_DTYPE)
+        for name in POINT_DTYPE.names:
+            out[name] = pts[name]
+        out["time"] = (pts["t_ns"] - stamp) * 1e-9
+        fname = f"{stamp}.npy"
+        np.save(raw / "lidar" / fname, out, allow_pickle=False)
+        t0, t1 = int(pts["t_ns"][0]), int(pts["t_ns"][-1])
+        rows.append(f"{fname},{s},{stamp},{t0},{t1},{len(pts)}")
     (raw / "lidar" / "sweeps.csv").write_text("\n".join(rows) + "\n")
     save_calibration(raw / "calibration.yaml", Calibration(sim.camera, sim.T_cam_lidar, 0))
 
