@@ -56,8 +56,9 @@ def add_parser(
     p.add_argument(
         "--raw",
         action="store_true",
-        help="also write raw streams: thermal frames (16-bit and AGC), full LiDAR "
-        "sweeps (.npy with x,y,z,intensity,ring,t_ns,label), calibration.yaml",
+        help="also write the raw streams to DIR/raw as a log folder 'tirdtrack convert' reads: "
+        "thermal/<t_ns>.png (16-bit; thermal_agc/ 8-bit), lidar/<stamp_ns>.npy full sweeps "
+        "(x,y,z,intensity,ring,time,t_ns,label), calibration.yaml",
     )
     return p
 
