@@ -140,3 +140,34 @@ def test_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
         main(["simulate", "--scenario", "walk", "--frames", "0", "--out", str(tmp_path / "y")])
         == EXIT_BAD_INPUT
     )
+
+
+def test_ego_motion_raw_log_converts_with_its_odometry(tmp_path: Path) -> None:
+    seq = tmp_path / "seq"
+    args = ["simulate", "--scenario", "ego_motion", "--seed", "3", "--frames", "4"]
+    assert main([*args, "--out", str(seq), "--raw"]) == 0
+    conv = tmp_path / "converted"
+    raw = seq / "raw"
+    assert (
+        main(
+            [
+                "convert",
+                str(raw),
+                "--calib",
+                str(raw / "calibration.yaml"),
+                "--odometry",
+                str(raw / "odometry.txt"),
+                "-o",
+                str(conv),
+            ]
+        )
+        == 0
+    )
+    a, b = read_sequence(seq), read_sequence(conv)
+    for i in range(4):
+        da, db = a.load("depth", i), b.load("depth", i)
+        both = (da > 0) & (db > 0)
+        # Deskewed by convert's general interpolation instead of the closed form: same points,
+        # millimetre differences at most.
+        assert both.sum() > 0.97 * max((da > 0).sum(), (db > 0).sum())
+        assert float(np.abs(da[both] - db[both]).max()) < 0.01

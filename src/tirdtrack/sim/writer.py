@@ -13,7 +13,8 @@ LiDAR depth, optional ``rgb/``, ``groundtruth.txt``, ``per_frame.npz`` (``visibl
 ``thermal/times.csv`` (``index,t_ns``); ``lidar/<stamp_ns>.npy``, one full sweep each
 (structured :data:`~tirdtrack.sim.lidar.RAW_POINT_DTYPE`: x, y, z, intensity, ring, time — s
 after the stamp —, t_ns, label), with ``lidar/sweeps.csv``; and ``calibration.yaml`` in the
-format of :mod:`tirdtrack.io.calibration`. Converting ``raw/`` reproduces ``depth/``.
+format of :mod:`tirdtrack.io.calibration`, and ``odometry.txt`` (true LiDAR poses for
+``tirdtrack convert --odometry``). Converting ``raw/`` reproduces ``depth/``.
 
 Nothing written depends on the wall clock, so the same call twice gives identical bytes.
 """
@@ -212,6 +213,24 @@ def _write_raw(raw: Path, sim: Simulator, n_frames: int, t_ns: list[int]) -> Non
         rows.append(f"{fname},{s},{stamp},{t0},{t1},{len(pts)}")
     (raw / "lidar" / "sweeps.csv").write_text("\n".join(rows) + "\n")
     save_calibration(raw / "calibration.yaml", Calibration(sim.camera, sim.T_cam_lidar, 0))
+    _write_odometry(raw / "odometry.txt", sim, t_ns)
+
+
+def _write_odometry(path: Path, sim: Simulator, t_ns: list[int]) -> None:
+    """True LiDAR poses ``T_world_lidar`` (TUM layout ``t_ns x y z qx qy qz qw``) for deskewing.
+
+    Sampled at the robot path's own waypoints (it is linear between them), every 5 ms for a robot
+    that stands, over the frames' span plus one sweep each side.
+    """
+    lo, hi = t_ns[0] - 150_000_000, t_ns[-1] + 150_000_000
+    wp_ns = np.rint(np.asarray(sim.spec.robot.waypoints)[:, 0] * 1e9).astype(np.int64)
+    grid = np.arange(lo, hi + 1, 5_000_000, dtype=np.int64)
+    stamps = np.unique(np.concatenate([grid, wp_ns[(wp_ns > lo) & (wp_ns < hi)]]))
+    yaw, org = sim._lidar_poses(stamps * 1e-9)
+    lines = ["# t_ns x y z qx qy qz qw  (T_world_lidar, simulator ground truth)"]
+    for t, a, (x, y, z) in zip(stamps.tolist(), yaw.tolist(), org.tolist(), strict=True):
+        lines.append(f"{t} {x:.6f} {y:.6f} {z:.6f} 0 0 {np.sin(a / 2):.9f} {np.cos(a / 2):.9f}")
+    path.write_text("\n".join(lines) + "\n")
 
 
 def simulate_suite(
