@@ -301,9 +301,13 @@ def complete_depth_guided(
     up = np.maximum.accumulate(np.where(valid, rows, np.int16(-1)), axis=0)
     dn = np.minimum.accumulate(np.where(valid, rows, np.int16(H))[::-1], axis=0)[::-1]
     ok = (up >= 0) & (dn < H) & ((dn - up) <= 2.5 * beam_gap)
-    cols = np.arange(W)[None, :]
-    upc, dnc = np.clip(up, 0, H - 1), np.clip(dn, 0, H - 1)
-    du, dd = d[upc, cols], d[dnc, cols]
+    col_of = np.arange(W, dtype=np.intp)[None, :]
+
+    def at_row(a: np.ndarray, r: np.ndarray) -> np.ndarray:
+        # a[r[i, j], j] through a flat take: several times faster than 2-D fancy indexing.
+        return np.take(a.reshape(-1), np.clip(r, 0, H - 1).astype(np.intp) * W + col_of)
+
+    du, dd = at_row(d, up), at_row(d, dn)
     w = (rows - up).astype(np.float32) / np.maximum(dn - up, 1).astype(np.float32)
     with np.errstate(divide="ignore", invalid="ignore"):
         lin = np.float32(1.0) / ((1 - w) / du + w / dd)
@@ -311,12 +315,12 @@ def complete_depth_guided(
     # A large jump is still one smooth surface when the next sample beyond either end continues
     # the same line in inverse depth (a floor: 1/Z is linear in the row, and adjacent scanlines
     # can differ by 40 % in depth there).
-    up2 = up[np.clip(up - 1, 0, H - 1), cols]
-    dn2 = dn[np.clip(dn + 1, 0, H - 1), cols]
+    up2 = at_row(up, up - 1)
+    dn2 = at_row(dn, dn + 1)
     with np.errstate(divide="ignore", invalid="ignore"):
         iu, idn = 1.0 / du, 1.0 / dd
-        iu2 = 1.0 / d[np.clip(up2, 0, H - 1), cols]
-        id2 = 1.0 / d[np.clip(dn2, 0, H - 1), cols]
+        iu2 = 1.0 / at_row(d, up2)
+        id2 = 1.0 / at_row(d, dn2)
         slope = (idn - iu) / np.maximum(dn - up, 1)
         tol = 0.2 * np.abs(idn - iu) + 0.002
         above_ok = (up2 >= 0) & (np.abs(iu2 - (iu - slope * (up - up2))) < tol)
@@ -326,8 +330,8 @@ def complete_depth_guided(
         pick_up = w < 0.5
     else:
         g = cv2.blur(np.asarray(guide, dtype=np.float32), (3, 3))
-        diff_u = np.abs(g - g[upc, cols])
-        diff_d = np.abs(g - g[dnc, cols])
+        diff_u = np.abs(g - at_row(g, up))
+        diff_d = np.abs(g - at_row(g, dn))
         pick_up = np.where(diff_u != diff_d, diff_u < diff_d, w < 0.5)
     out = np.where(edge, np.where(pick_up, du, dd), lin)
     out = np.where(ok | valid, out, np.float32(0.0)).astype(np.float32)
