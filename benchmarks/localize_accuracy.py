@@ -6,7 +6,8 @@ whose target is at least half visible and within 10 m; truth is the simulator's
 ``target_xyz_cam`` (torso centre). Estimators on the sparse LiDAR depth of the ground-truth box:
 :func:`tirdtrack.track.localize.localize` (nearest dominant depth mode), the same on completed
 depth, and the median depth in the box (the naive baseline). KITTI 000000: the labelled pedestrian
-(bottom-centre z = 8.41 m).
+(bottom-centre z = 8.41 m). The "prior" row feeds each estimate's depth to the next frame of the
+same sequence (frames ``3 s / --frames`` apart), as a tracker would.
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ def main() -> None:
 
     rows: dict[str, list[float]] = {
         "nearest mode (default)": [],
+        "nearest mode + prior (its own previous estimate)": [],
         "nearest mode, surface (body_half_depth_m=0)": [],
         "nearest mode, completed depth": [],
         "median depth in the box": [],
@@ -53,16 +55,21 @@ def main() -> None:
     for k, name in enumerate(SCENARIOS):
         sim = Simulator(build_scenario(name, args.seed + k, 3.0), seed=args.seed + k)
         gap = beam_gap_px(sim.camera)
+        prior = None
         for i in np.linspace(0, int(3.0 * sim.rig.fps) - 1, args.frames).astype(int):
             f = sim.frame(int(i))
             truth = float(np.linalg.norm(f.target_xyz_cam))
             if not np.all(np.isfinite(f.box_xywh)) or f.visible_fraction < 0.5 or truth > 10.0:
+                prior = None  # the target was lost: a tracker would restart without a prior
                 continue
             loc = localize(f.box_xywh, f.depth_m, sim.camera)
             if not loc.valid:
                 invalid += 1
                 continue
             rows["nearest mode (default)"].append(loc.range_m - truth)
+            tracked = localize(f.box_xywh, f.depth_m, sim.camera, prior_depth_m=prior)
+            rows["nearest mode + prior (its own previous estimate)"].append(tracked.range_m - truth)
+            prior = tracked.depth_m
             surf = localize(f.box_xywh, f.depth_m, sim.camera, body_half_depth_m=0.0)
             rows["nearest mode, surface (body_half_depth_m=0)"].append(surf.range_m - truth)
             dense = complete_depth(f.depth_m, beam_gap=gap)

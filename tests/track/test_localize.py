@@ -110,3 +110,14 @@ def test_kitti_robust_to_loose_and_shifted_boxes(shared_data: Path) -> None:
         w, h = box[2] * s, box[3] * s
         b = np.array([box[0] + box[2] / 2 + dx - w / 2, box[1] + box[3] / 2 + dy - h / 2, w, h])
         assert localize(b, depth, calib.camera).depth_m == pytest.approx(8.41, abs=0.3)
+
+
+def test_prior_keeps_the_tracked_person_behind_an_occluder() -> None:
+    cam = PinholeCamera(274.5, 274.5, 127.5, 95.5, 256, 192)
+    box = (100, 40, 40, 120)
+    d = _scene(6.0, 15.0, cam, box)
+    # A second person at 3 m covers the left half of the box.
+    d[40:160:10, 100:120] = 3.0
+    assert localize(np.array(box, float), d, cam.K).depth_m == pytest.approx(3.1)
+    loc = localize(np.array(box, float), d, cam.K, prior_depth_m=6.0)
+    assert loc.depth_m == pytest.approx(6.1)

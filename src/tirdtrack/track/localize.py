@@ -76,6 +76,7 @@ def localize(
     min_mode_fraction: float = 0.3,
     min_support: int = 3,
     body_half_depth_m: float = 0.10,
+    prior_depth_m: float | None = None,
 ) -> Localization:
     """Range, bearing and 3D position of the target in ``box_xywh``.
 
@@ -87,6 +88,10 @@ def localize(
         min_mode_fraction: a nearer mode must carry this fraction of the strongest mode's weight.
         min_support: and at least this many samples (rejects stray returns in front of the target).
         body_half_depth_m: added to the surface depth to reach the body centre (step 5).
+        prior_depth_m: the target's body-centre depth in the previous frame, if known: among the
+            strong modes the one nearest to it (in log depth) is taken instead of the nearest to
+            the camera, so a passing occluder in front of a tracked person does not capture the
+            estimate. The prior only chooses between modes; the value always comes from the data.
 
     Returns:
         :class:`Localization`.
@@ -129,7 +134,13 @@ def localize(
         (smooth_w[peaks] >= min_mode_fraction * smooth_w.max()) & (smooth_n[peaks] >= min_support)
     ]
     # Fall back to the strongest peak when nothing passes the support test (tiny far targets).
-    peak = int(strong[0]) if strong.size else int(np.argmax(smooth_w))
+    if not strong.size:
+        peak = int(np.argmax(smooth_w))
+    elif prior_depth_m is not None and prior_depth_m > body_half_depth_m:
+        prior_bin = (math.log(prior_depth_m - body_half_depth_m) - lo) / _LOG_BIN - 0.5
+        peak = int(strong[np.argmin(np.abs(strong - prior_bin))])
+    else:
+        peak = int(strong[0])
     mode_d = math.exp(lo + (peak + 0.5) * _LOG_BIN)
     sup = np.abs(d - mode_d) <= _SUPPORT_REL * mode_d
     if not sup.any():
