@@ -136,8 +136,8 @@ def test_parallax_filter_removes_bleeding_background_only() -> None:
 
 def test_parallax_axis_aligned_and_general_kernels_agree() -> None:
     # The rectangle fast path (baseline along an image axis) and the general segment kernel must
-    # find the same occluders; compare on random scenes against a brute-force reference.
-    from tirdtrack.convert.projection import _ray_kernel, _segment_kernel
+    # give the same segment minima; compare on a random sparse image.
+    from tirdtrack.convert.projection import _ray_kernel, _SegmentMin
 
     rng = np.random.default_rng(3)
     img = np.where(rng.random((40, 50)) < 0.3, rng.uniform(1, 20, (40, 50)), np.inf)
@@ -151,8 +151,7 @@ def test_parallax_axis_aligned_and_general_kernels_agree() -> None:
         np.array([0.0, -1.0]),
     ):
         for r in (1, 3, 6):
-            k, a = _segment_kernel(direction, r)
-            fast = cv2.erode(img, k, anchor=a, borderType=cv2.BORDER_CONSTANT, borderValue=np.inf)
+            fast = _SegmentMin(img, direction)(r)
             slow = cv2.erode(
                 img, _ray_kernel(direction, r), borderType=cv2.BORDER_CONSTANT, borderValue=np.inf
             )

@@ -222,19 +222,37 @@ def _ray_kernel(direction: np.ndarray, radius: int) -> np.ndarray:
     return k
 
 
-def _segment_kernel(direction: np.ndarray, radius: int) -> tuple[np.ndarray, tuple[int, int]]:
-    """Erosion kernel and anchor for the one-sided segment of :func:`_ray_kernel`.
+def _erode_inf(img: np.ndarray, kernel: np.ndarray, anchor: tuple[int, int]) -> np.ndarray:
+    return cv2.erode(img, kernel, anchor=anchor, borderType=cv2.BORDER_CONSTANT, borderValue=np.inf)
 
-    A baseline within ~6° of an image axis (the usual side-by-side or stacked mounting) gets a
-    3-wide rectangle anchored at its end, which OpenCV erodes separably, several times faster
-    than the general kernel.
+
+class _SegmentMin:
+    """Minimum of an image over the one-sided segment of :func:`_ray_kernel`, per radius.
+
+    A baseline within ~6° of an image axis (the usual side-by-side or stacked mounting) is a
+    3-wide rectangle: its 3-wide cross-direction minimum is taken once, and each radius costs one
+    1-D erosion along the axis — several times cheaper than the general 2-D kernel.
     """
-    dx, dy = float(direction[0]), float(direction[1])
-    if abs(dy) < 0.1:
-        return np.ones((3, radius + 1), np.uint8), (0 if dx > 0 else radius, 1)
-    if abs(dx) < 0.1:
-        return np.ones((radius + 1, 3), np.uint8), (1, 0 if dy > 0 else radius)
-    return _ray_kernel(direction, radius), (radius, radius)
+
+    def __init__(self, img: np.ndarray, direction: np.ndarray) -> None:
+        self.img = img
+        self.direction = direction
+        dx, dy = float(direction[0]), float(direction[1])
+        self.axis = "x" if abs(dy) < 0.1 else "y" if abs(dx) < 0.1 else None
+        self.positive = (dx > 0) if self.axis == "x" else (dy > 0)
+        if self.axis == "x":
+            self.base = _erode_inf(img, np.ones((3, 1), np.uint8), (0, 1))
+        elif self.axis == "y":
+            self.base = _erode_inf(img, np.ones((1, 3), np.uint8), (1, 0))
+
+    def __call__(self, radius: int) -> np.ndarray:
+        if self.axis == "x":
+            k = np.ones((1, radius + 1), np.uint8)
+            return _erode_inf(self.base, k, (0 if self.positive else radius, 0))
+        if self.axis == "y":
+            k = np.ones((radius + 1, 1), np.uint8)
+            return _erode_inf(self.base, k, (0, 0 if self.positive else radius))
+        return _erode_inf(self.img, _ray_kernel(self.direction, radius), (radius, radius))
 
 
 def parallax_occluded(
@@ -273,13 +291,11 @@ def parallax_occluded(
     img[proj.rows, proj.cols] = d
     # No pair can shift farther than the nearest point against the farthest.
     r_max = s_norm * (1.0 / float(d.min()) - 1.0 / float(d.max()))
+    seg_min = _SegmentMin(img, direction)
     for r in radii_px:
         if r > r_max + 1:
             break
-        kernel, anchor = _segment_kernel(direction, r)
-        near = cv2.erode(
-            img, kernel, anchor=anchor, borderType=cv2.BORDER_CONSTANT, borderValue=np.inf
-        )[proj.rows, proj.cols]
+        near = seg_min(r)[proj.rows, proj.cols]
         with np.errstate(divide="ignore", invalid="ignore"):
             gap_ok = d - near > np.maximum(gap_m, gap_rel * near)
             shift = s_norm * (1.0 / near - 1.0 / d)
