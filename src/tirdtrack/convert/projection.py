@@ -292,10 +292,11 @@ def parallax_occluded(
     # No pair can shift farther than the nearest point against the farthest.
     r_max = s_norm * (1.0 / float(d.min()) - 1.0 / float(d.max()))
     seg_min = _SegmentMin(img, direction)
+    flat = proj.rows * camera.width + proj.cols
     for r in radii_px:
         if r > r_max + 1:
             break
-        near = seg_min(r)[proj.rows, proj.cols]
+        near = seg_min(r).reshape(-1).take(flat)
         with np.errstate(divide="ignore", invalid="ignore"):
             gap_ok = d - near > np.maximum(gap_m, gap_rel * near)
             shift = s_norm * (1.0 / near - 1.0 / d)
