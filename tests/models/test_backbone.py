@@ -52,3 +52,17 @@ def test_trainable_all_none_and_plain_bn() -> None:
     assert not any(p.requires_grad for p in frozen.parameters())
     with pytest.raises(ValueError, match="unknown backbone"):
         build_backbone("vgg16")
+
+
+def test_frozen_bn_matches_torchvision_peer() -> None:
+    from torchvision.ops import FrozenBatchNorm2d as PeerFrozenBN
+
+    ours, peer = FrozenBatchNorm2d(8), PeerFrozenBN(8)
+    g = torch.Generator().manual_seed(0)
+    state = {"weight": torch.randn(8, generator=g), "bias": torch.randn(8, generator=g),
+             "running_mean": torch.randn(8, generator=g),
+             "running_var": torch.rand(8, generator=g) + 0.1}
+    ours.load_state_dict(state)
+    peer.load_state_dict(state)
+    x = torch.randn(2, 8, 5, 5, generator=g)
+    torch.testing.assert_close(ours(x), peer(x))
