@@ -285,11 +285,12 @@ class Simulator:
             if self.spec.robot.is_static:
                 self._grid_cache = grid
         if self._static_cache is not None:
-            static, static_temp, static_L = self._static_cache
+            static, static_depth, static_temp, static_L = self._static_cache
         else:
             static, static_temp, static_L = self._static_render(grid)
+            static_depth = np.where(np.isfinite(static.t), static.t, 0).astype(np.float32)
             if self.spec.robot.is_static:
-                self._static_cache = (static, static_temp, static_L)
+                self._static_cache = (static, static_depth, static_temp, static_L)
         people = self.spec.scene.people
         posed = [p.primitives(t_s) for p in people]
         # The target first, alone: its own pixel count is the visible fraction's denominator;
@@ -301,52 +302,58 @@ class Simulator:
         for k in range(1, len(posed)):
             cast_into(both, grid, posed[k][0], [PERSON_ID0 + 100 * k + j for j in range(N_PARTS)])
         front = both.t < static.t
-        ids = np.where(front, both.ids, static.ids)
-        depth = np.where(front, both.t, static.t)
+        # Everything below works on the people's pixels only (flat indices): a few thousand
+        # pixels instead of the whole image, for every array operation.
+        idx = np.flatnonzero(front)
+        ids = static.ids.copy()
+        depth = static_depth.copy()
         L = static_L.copy()
         temp = static_temp.copy()
-        if front.any():
-            pid = both.ids[front] - PERSON_ID0
-            L[front] = self._people_L[pid]
+        pid = both.ids.ravel()[idx] - PERSON_ID0
+        ids.ravel()[idx] = pid + PERSON_ID0
+        depth.ravel()[idx] = both.t.ravel()[idx]
+        if idx.size:
+            Lp = self._people_L[pid]
             for k, (prims, pose) in enumerate(posed):
-                head = front & (both.ids == PERSON_ID0 + 100 * k + HEAD)
-                if not head.any():
+                sel = np.flatnonzero(pid == 100 * k + HEAD)
+                if not sel.size:
                     continue
-                tt = both.t[head]
+                pix = idx[sel]
+                tt = both.t.ravel()[pix]
                 hit = np.stack(
                     [
-                        grid.ox + tt * grid.dx[head],
-                        grid.oy + tt * grid.dy[head],
-                        grid.oz + tt * grid.dz[head],
+                        grid.ox + tt * grid.dx.ravel()[pix],
+                        grid.oy + tt * grid.dy.ravel()[pix],
+                        grid.oz + tt * grid.dz.ravel()[pix],
                     ],
                     -1,
                 )
                 hair = people[k].head_is_hair(pose, hit, prims[HEAD])
-                Lh = L[head]
-                Lh[hair] = self._people_L[100 * k + 99]
-                L[head] = Lh
+                Lp[sel[hair]] = self._people_L[100 * k + 99]
             L_amb = self._L_amb
-            L[front] = L_amb + self._grazing(grid, both, front, posed) * (L[front] - L_amb)
+            Lp = L_amb + self._grazing(grid, both, idx, pid, posed) * (Lp - L_amb)
+            L.ravel()[idx] = Lp
             # Apparent temperature of a grey body = brightness temperature of its radiance.
-            temp[front] = radiance_to_temp_c(L[front])
+            temp.ravel()[idx] = radiance_to_temp_c(Lp)
         if self._mirror_gain > 0 and posed:
             self._add_floor_reflections(grid, static, front, posed, L, temp)
-        vis = front & (both.ids >= PERSON_ID0) & (both.ids < PERSON_ID0 + 100)
+        vis = np.zeros(grid.shape, bool)
+        vis.ravel()[idx[pid < 100]] = True
         return {
             "ids": ids,
-            "depth": np.where(np.isfinite(depth), depth, 0).astype(np.float32),
+            "depth": depth,
             "L": L,
             "temp": temp,
             "vis": vis,
-            "alone": np.isfinite(alone.t),
+            "alone_px": int(np.count_nonzero(alone.ids >= 0)),
             "T_wc": T_wc,
             "posed": posed,
         }
 
     def _grazing(
-        self, grid: RayGrid, both: HitBuffer, front: np.ndarray, posed: list
+        self, grid: RayGrid, both: HitBuffer, idx: np.ndarray, pid: np.ndarray, posed: list
     ) -> np.ndarray:
-        """Directional emissivity of people's surfaces: ``ε(θ)/ε(0)`` for each ``front`` pixel.
+        """Directional emissivity ``ε(θ)/ε(0)`` of people's pixels (flat ``idx``, part ids ``pid``).
 
         Skin and cloth are dielectrics whose emissivity falls at grazing view angles; with a
         Schlick-style reflectance ``ρ(θ) = ρ0 + (1 − ρ0)(1 − cos θ)⁵`` this is
@@ -369,8 +376,6 @@ class Simulator:
                     kind[i], a[i] = True, p.center
                     R = np.asarray(p.R)
                     A[i] = (R / np.square(p.semi_axes)) @ R.T
-        idx = np.flatnonzero(front)
-        pid = both.ids.ravel()[idx] - PERSON_ID0
         t = both.t.ravel()[idx].astype(np.float64)
         d = np.stack([grid.dx.ravel()[idx], grid.dy.ravel()[idx], grid.dz.ravel()[idx]], -1)
         o = np.array([grid.ox, grid.oy, grid.oz], dtype=np.float64)
@@ -599,7 +604,7 @@ class Simulator:
         rng = np.random.default_rng([self.seed, _STREAM_FRAME, index])
         tir = self.rig.thermal.counts(cam["L"], self._fpn, self._vig, rng)
         vis = cam["vis"]
-        n_vis, n_alone = int(vis.sum()), int(cam["alone"].sum())
+        n_vis, n_alone = int(vis.sum()), cam["alone_px"]
         posed = cam["posed"]
         T_wc = cam["T_wc"]
         box = np.full(4, np.nan)
