@@ -63,8 +63,10 @@ def main() -> None:
                     net.forward_search(cache, search)
                 times[name].append((time.perf_counter() - t0) / args.iters * 1e3)
     base = statistics.median(times[next(iter(nets))])
-    print(f"| model | modalities | backbone | template/search px | params (M) | weights fp32 (MB) "
-          f"| GFLOPs/frame | latency ms (median, {args.threads} thr) | × first |")
+    print(
+        f"| model | modalities | backbone | template/search px | params (M) | weights fp32 (MB) "
+        f"| GFLOPs/frame | latency ms (median, {args.threads} thr) | × first |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for name, (net, cache, search) in nets.items():
         params = sum(p.numel() for p in net.parameters())
@@ -76,9 +78,11 @@ def main() -> None:
         gflops = counter.get_total_flops() / 1e9
         med = statistics.median(times[name])
         bb = net.streams[net.modalities[0]].backbone.name
-        print(f"| {name} | {'+'.join(net.modalities)} | {bb} | {net.template_size}/"
-              f"{net.search_size} | {params / 1e6:.2f} | {size_mb:.1f} | {gflops:.2f} | "
-              f"{med:.1f} (min {min(times[name]):.1f}) | {med / base:.2f} |")
+        print(
+            f"| {name} | {'+'.join(net.modalities)} | {bb} | {net.template_size}/"
+            f"{net.search_size} | {params / 1e6:.2f} | {size_mb:.1f} | {gflops:.2f} | "
+            f"{med:.1f} (min {min(times[name]):.1f}) | {med / base:.2f} |"
+        )
 
 
 if __name__ == "__main__":

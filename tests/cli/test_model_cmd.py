@@ -18,8 +18,14 @@ from tirdtrack.models import (
 )
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs" / "models"
-TINY = ["--set", "model.transformer.d_model=32", "--set", "model.transformer.nhead=2",
-        "--set", "model.head.channels=16"]
+TINY = [
+    "--set",
+    "model.transformer.d_model=32",
+    "--set",
+    "model.transformer.nhead=2",
+    "--set",
+    "model.head.channels=16",
+]
 
 
 def test_info_on_a_config(capsys: pytest.CaptureFixture[str]) -> None:
@@ -35,14 +41,14 @@ def test_import_stark_then_export(tmp_path: Path, capsys: pytest.CaptureFixture[
     cfg = official_stark_config(False)
     net = build_model(cfg).eval()
     official = tmp_path / "STARKS_ep0500.pth.tar"
-    torch.save({"net": to_official_state_dict(net), "net_type": "LittleBoy_clean_corner"},
-               official)
+    torch.save({"net": to_official_state_dict(net), "net_type": "LittleBoy_clean_corner"}, official)
     ours = tmp_path / "stark_s50.pt"
     assert main(["model", "import-stark", str(official), str(ours)]) == 0
     loaded, cfg2 = load_checkpoint(ours)
     assert cfg2 == cfg
-    torch.testing.assert_close(loaded.state_dict()["query_embed.weight"],
-                               net.state_dict()["query_embed.weight"])
+    torch.testing.assert_close(
+        loaded.state_dict()["query_embed.weight"], net.state_dict()["query_embed.weight"]
+    )
     st = tmp_path / "stark_s50.safetensors"
     assert main(["model", "export", str(ours), str(st)]) == 0
     assert (tmp_path / "stark_s50.json").is_file()

@@ -34,5 +34,6 @@ def tiny_config(name: str, *overrides: str) -> ModelConfig:
 
 def inputs(net: torch.nn.Module, size: int, batch: int = 2, seed: int = 0) -> dict:
     g = torch.Generator().manual_seed(seed)
-    return {m: torch.rand(batch, net.in_channels[m], size, size, generator=g)
-            for m in net.modalities}
+    return {
+        m: torch.rand(batch, net.in_channels[m], size, size, generator=g) for m in net.modalities
+    }

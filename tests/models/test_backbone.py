@@ -40,8 +40,9 @@ def test_resnet50_matches_stark_counts_and_trainable_layers() -> None:
     assert sum(p.numel() for p in bb.parameters() if p.requires_grad) == 8_290_304
     names = {n for n, _ in bb.named_parameters()}
     assert not any(n.startswith("body.layer4") for n in names)
-    assert all(isinstance(m, FrozenBatchNorm2d) for m in bb.modules()
-               if "BatchNorm" in type(m).__name__)
+    assert all(
+        isinstance(m, FrozenBatchNorm2d) for m in bb.modules() if "BatchNorm" in type(m).__name__
+    )
 
 
 def test_trainable_all_none_and_plain_bn() -> None:
@@ -59,9 +60,12 @@ def test_frozen_bn_matches_torchvision_peer() -> None:
 
     ours, peer = FrozenBatchNorm2d(8), PeerFrozenBN(8)
     g = torch.Generator().manual_seed(0)
-    state = {"weight": torch.randn(8, generator=g), "bias": torch.randn(8, generator=g),
-             "running_mean": torch.randn(8, generator=g),
-             "running_var": torch.rand(8, generator=g) + 0.1}
+    state = {
+        "weight": torch.randn(8, generator=g),
+        "bias": torch.randn(8, generator=g),
+        "running_mean": torch.randn(8, generator=g),
+        "running_var": torch.rand(8, generator=g) + 0.1,
+    }
     ours.load_state_dict(state)
     peer.load_state_dict(state)
     x = torch.randn(2, 8, 5, 5, generator=g)

@@ -32,16 +32,19 @@ def test_dict_round_trip_and_unknown_keys() -> None:
         model_config_from_dict({"head": {"chanels": 8}})
 
 
-@pytest.mark.parametrize(("change", "message"), [
-    ({"modalities": ("tir", "tir")}, "distinct"),
-    ({"modalities": ("lidar",)}, "distinct"),
-    ({"input_layer": "copy"}, "input_layer"),
-    ({"search_size": 100}, "multiple of 16"),
-    ({"num_templates": 0}, "num_templates"),
-    ({"transformer": TransformerConfig(d_model=30, nhead=4)}, "divisible"),
-    ({"head": HeadConfig(merge="max")}, "merge"),
-    ({"head": HeadConfig(channels=12)}, "multiple of 8"),
-])
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"modalities": ("tir", "tir")}, "distinct"),
+        ({"modalities": ("lidar",)}, "distinct"),
+        ({"input_layer": "copy"}, "input_layer"),
+        ({"search_size": 100}, "multiple of 16"),
+        ({"num_templates": 0}, "num_templates"),
+        ({"transformer": TransformerConfig(d_model=30, nhead=4)}, "divisible"),
+        ({"head": HeadConfig(merge="max")}, "merge"),
+        ({"head": HeadConfig(channels=12)}, "multiple of 8"),
+    ],
+)
 def test_invalid_configs_fail_early(change: dict, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         dataclasses.replace(ModelConfig(), **change)

@@ -28,8 +28,9 @@ def _outputs(net: torch.nn.Module) -> dict[str, torch.Tensor]:
 def test_round_trip_weights_only(tmp_path: Path) -> None:
     cfg = tiny_config("tird_fast", "model.head.merge=concat")
     net = build_model(cfg)
-    path = save_checkpoint(tmp_path / "run" / "ckpt.pth", net, cfg, {"epoch": 7,
-                                                                       "loss": [0.5, 0.25]})
+    path = save_checkpoint(
+        tmp_path / "run" / "ckpt.pth", net, cfg, {"epoch": 7, "loss": [0.5, 0.25]}
+    )
     raw = torch.load(path, weights_only=True)
     assert raw["extra"] == {"epoch": 7, "loss": [0.5, 0.25]}
     assert raw["versions"]["torch"] == torch.__version__

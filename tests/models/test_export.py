@@ -34,5 +34,6 @@ def test_export_without_boolean_ops() -> None:
     ops = {str(n.target) for n in program.graph.nodes if n.op == "call_function"}
     assert not [op for op in ops if any(b in op for b in BOOLEAN_OPS)], sorted(ops)
     with torch.no_grad():
-        torch.testing.assert_close(program.module()(x["tir"], x["depth"]),
-                                   wrapper(x["tir"], x["depth"]))
+        torch.testing.assert_close(
+            program.module()(x["tir"], x["depth"]), wrapper(x["tir"], x["depth"])
+        )

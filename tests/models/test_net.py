@@ -30,16 +30,32 @@ def test_full_size_configs_declare_paper_geometry() -> None:
     fast = tiny_config("tird_fast", "model.template_size=64", "model.search_size=160")
     assert fast.modalities == ("tir", "depth") and fast.backbone.name == "mobilenet_v3_small"
     assert (fast.template_factor, fast.search_factor) == (2.0, 4.0)
-    r50 = tiny_config("tird_r50", "model.backbone.name=resnet50", "model.template_size=128",
-                      "model.search_size=320")
+    r50 = tiny_config(
+        "tird_r50",
+        "model.backbone.name=resnet50",
+        "model.template_size=128",
+        "model.search_size=320",
+    )
     assert r50.transformer.enc_layers == 2 and r50.adapter_hidden == 16
 
 
 def test_official_parameter_counts() -> None:
     assert sum(p.numel() for p in build_model(ModelConfig()).parameters()) == 28_095_554
-    st = tiny_config("stark_st50", *[f"model.{k}" for k in (
-        "transformer.d_model=256", "transformer.nhead=8", "transformer.dim_feedforward=2048",
-        "head.channels=256", "template_size=128", "search_size=320", "backbone.name=resnet50")])
+    st = tiny_config(
+        "stark_st50",
+        *[
+            f"model.{k}"
+            for k in (
+                "transformer.d_model=256",
+                "transformer.nhead=8",
+                "transformer.dim_feedforward=2048",
+                "head.channels=256",
+                "template_size=128",
+                "search_size=320",
+                "backbone.name=resnet50",
+            )
+        ],
+    )
     assert sum(p.numel() for p in build_model(st).parameters()) == 28_227_395
 
 
@@ -56,8 +72,9 @@ def test_template_cache_equals_forward_and_st_slots() -> None:
         torch.testing.assert_close(net(stacked, x)["boxes"], full["boxes"])
         updated = net.update_template(cache, 1, inputs(net, 32, seed=5))
         assert updated.tokens[0] is cache.tokens[0]
-        assert not torch.allclose(net.forward_search(updated, x)["score_logits"],
-                                  full["score_logits"])
+        assert not torch.allclose(
+            net.forward_search(updated, x)["score_logits"], full["score_logits"]
+        )
     with pytest.raises(ValueError, match="slot"):
         net.update_template(cache, 2, z)
 
@@ -67,8 +84,9 @@ def test_masks_only_matter_where_padding_exists() -> None:
     z, x = inputs(net, 32), inputs(net, 64)
     with torch.no_grad():
         free = net(z, x)["boxes"]
-        none_padded = net(z, x, torch.zeros(2, 32, 32, dtype=torch.bool),
-                          torch.zeros(2, 64, 64, dtype=torch.bool))["boxes"]
+        none_padded = net(
+            z, x, torch.zeros(2, 32, 32, dtype=torch.bool), torch.zeros(2, 64, 64, dtype=torch.bool)
+        )["boxes"]
         smask = torch.zeros(2, 64, 64, dtype=torch.bool)
         smask[:, :, 40:] = True
         padded = net(z, x, search_mask=smask)["boxes"]
@@ -99,8 +117,13 @@ def test_channel_replication_and_depth_mask_channel() -> None:
     assert masked.in_channels["depth"] == 2
     assert masked.streams["depth"].adapter.conv1.weight.shape[1] == 2
     with pytest.raises(ValueError, match="replicate"):
-        build_model(tiny_config("stark_d_fast", "model.encoding.depth_valid_channel=true",
-                                "model.input_layer=replicate"))
+        build_model(
+            tiny_config(
+                "stark_d_fast",
+                "model.encoding.depth_valid_channel=true",
+                "model.input_layer=replicate",
+            )
+        )
 
 
 def test_input_checks() -> None:

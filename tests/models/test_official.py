@@ -37,8 +37,9 @@ def _manifest(name: str) -> list[tuple[str, tuple[int, ...], str]]:
     return rows
 
 
-@pytest.mark.parametrize(("tsv", "st"), [("stark_s50_state_dict.tsv", False),
-                                         ("stark_st50_state_dict.tsv", True)])
+@pytest.mark.parametrize(
+    ("tsv", "st"), [("stark_s50_state_dict.tsv", False), ("stark_st50_state_dict.tsv", True)]
+)
 def test_name_map_covers_manifest_one_to_one(tsv: str, st: bool) -> None:
     rows = _manifest(tsv)
     assert len(rows) == (466 if st else 460)
@@ -86,17 +87,25 @@ def official_module() -> types.ModuleType:
 
 
 def _write_official(path: Path, model: torch.nn.Module, legacy: bool, net_type: str) -> None:
-    ckpt = {"epoch": 50, "actor_type": "STARKSTActor", "net_type": net_type,
-            "net": to_official_state_dict(model), "net_info": None, "constructor": None,
-            "optimizer": {"state": {}, "param_groups": [{"lr": 1e-4}]}, "stats": None,
-            "settings": _Settings()}
+    ckpt = {
+        "epoch": 50,
+        "actor_type": "STARKSTActor",
+        "net_type": net_type,
+        "net": to_official_state_dict(model),
+        "net_info": None,
+        "constructor": None,
+        "optimizer": {"state": {}, "param_groups": [{"lr": 1e-4}]},
+        "stats": None,
+        "settings": _Settings(),
+    }
     torch.save(ckpt, path, _use_new_zipfile_serialization=not legacy)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("st", "legacy"), [(True, False), (False, True)])
-def test_official_format_round_trip(tmp_path: Path, official_module: types.ModuleType,
-                                    st: bool, legacy: bool) -> None:
+def test_official_format_round_trip(
+    tmp_path: Path, official_module: types.ModuleType, st: bool, legacy: bool
+) -> None:
     torch.manual_seed(1)
     model = build_model(official_stark_config(st)).eval()
     path = tmp_path / "STARK_ep0050.pth.tar"
@@ -132,8 +141,14 @@ class _Evil:
 def test_restricted_unpickler_executes_nothing(tmp_path: Path) -> None:
     marker = tmp_path / "pwned"
     path = tmp_path / "evil.pth.tar"
-    torch.save({"net": {"query_embed.weight": torch.ones(1, 4)}, "settings": _Evil(str(marker)),
-                "stats": {"x": [1, 2, {3}]}}, path)
+    torch.save(
+        {
+            "net": {"query_embed.weight": torch.ones(1, 4)},
+            "settings": _Evil(str(marker)),
+            "stats": {"x": [1, 2, {3}]},
+        },
+        path,
+    )
     net = read_official_checkpoint(path)
     assert not marker.exists()
     torch.testing.assert_close(net["query_embed.weight"], torch.ones(1, 4))

@@ -22,10 +22,15 @@ def test_rgbt_sequence_runs_through_the_model(shared_data: Path) -> None:
     seq = open_sequence(shared_data / "rgbt234_diamond")
     assert seq.meta.tir is not None and seq.meta.tir.kind == "agc"
     cfg = ModelConfig(
-        name="rgbt_tiny", modalities=("tir", "rgb"), template_size=32, search_size=64,
-        search_factor=4.0, encoding=InputEncoding(tir_mode="agc"),
-        transformer=TransformerConfig(d_model=32, nhead=2, enc_layers=1, dec_layers=1,
-                                      dim_feedforward=64),
+        name="rgbt_tiny",
+        modalities=("tir", "rgb"),
+        template_size=32,
+        search_size=64,
+        search_factor=4.0,
+        encoding=InputEncoding(tir_mode="agc"),
+        transformer=TransformerConfig(
+            d_model=32, nhead=2, enc_layers=1, dec_layers=1, dim_feedforward=64
+        ),
         head=HeadConfig(channels=16, score_head=True),
         backbone=BackboneConfig("mobilenet_v3_small", ("all",), frozen_bn=False),
     )
@@ -42,8 +47,9 @@ def test_rgbt_sequence_runs_through_the_model(shared_data: Path) -> None:
 
     z, zmask = crops(0, cfg.template_factor, cfg.template_size)
     # AGC thermal is /255: the encoded crop's mean is the raw crop's mean / 255, exactly.
-    raw = crop_modalities({"tir": seq.load("tir", 0)},
-                          crop_params(seq.gt_xywh[0], 2.0, 32))["tir"].astype(np.float64)
+    raw = crop_modalities({"tir": seq.load("tir", 0)}, crop_params(seq.gt_xywh[0], 2.0, 32))[
+        "tir"
+    ].astype(np.float64)
     np.testing.assert_allclose(z["tir"].mean().item(), raw.mean() / 255.0, rtol=1e-5)
     assert z["rgb"].shape == (1, 3, 32, 32)
     with torch.no_grad():

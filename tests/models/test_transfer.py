@@ -42,12 +42,19 @@ def test_thermal_transfer_into_both_streams(tmp_path: Path) -> None:
             source = name.replace("streams.depth.", "streams.tir.")
             assert value == src[source], name
             assert loaded[name] == source
-    for name in ("transformer.encoder.layers.1.linear1.weight", "query_embed.weight",
-                 "box_head.conv1_tl.0.weight", "score_head.layers.2.weight"):
+    for name in (
+        "transformer.encoder.layers.1.linear1.weight",
+        "query_embed.weight",
+        "box_head.conv1_tl.0.weight",
+        "score_head.layers.2.weight",
+    ):
         assert after[name] == src[name]
     # Fresh: adapters, modality embeddings (defaults), and the merge.
-    for name in ("streams.tir.adapter.conv1.weight", "streams.depth.adapter.conv2.bias",
-                 "modality_embed.weight"):
+    for name in (
+        "streams.tir.adapter.conv1.weight",
+        "streams.depth.adapter.conv2.bias",
+        "modality_embed.weight",
+    ):
         assert after[name] == before[name] and name in report.new
     assert "transformer.encoder.layers.2.linear1.weight" in report.skipped  # source has 3 layers
     assert "streams.tir.adapter.conv1.weight" in report.skipped
@@ -103,7 +110,8 @@ def test_torchvision_imagenet_file(tmp_path: Path) -> None:
     for m in ("tir", "depth"):
         assert after[f"streams.{m}.backbone.body.conv1.weight"] == _hash(tv.conv1.weight)
         assert after[f"streams.{m}.backbone.body.layer2.1.bn2.running_var"] == _hash(
-            tv.layer2[1].bn2.running_var)
+            tv.layer2[1].bn2.running_var
+        )
         assert after[f"streams.{m}.proj.weight"] == before[f"streams.{m}.proj.weight"]
     assert "fc.weight" in report.skipped and "layer4.0.conv1.weight" in report.skipped
     mobile = torchvision.models.mobilenet_v3_small(weights=None)
@@ -112,7 +120,8 @@ def test_torchvision_imagenet_file(tmp_path: Path) -> None:
     fast = build_model(tiny_config("tird_fast"))
     transfer_weights(fast, mpath)
     assert _hashes(fast)["streams.depth.backbone.body.4.block.0.0.weight"] == _hash(
-        mobile.features[4].block[0][0].weight)
+        mobile.features[4].block[0][0].weight
+    )
 
 
 def test_fresh_and_bad_sources(tmp_path: Path) -> None:

@@ -21,8 +21,9 @@ def test_encoder_layer_matches_torch_post_norm() -> None:
     mask = torch.zeros(2, 7, dtype=torch.bool)
     mask[1, 5:] = True
     with torch.no_grad():
-        torch.testing.assert_close(ours(src, torch.zeros_like(src), mask),
-                                   peer(src, src_key_padding_mask=mask))
+        torch.testing.assert_close(
+            ours(src, torch.zeros_like(src), mask), peer(src, src_key_padding_mask=mask)
+        )
 
 
 def test_decoder_layer_matches_torch_post_norm() -> None:
@@ -33,7 +34,8 @@ def test_decoder_layer_matches_torch_post_norm() -> None:
     with torch.no_grad():
         torch.testing.assert_close(
             ours(tgt, memory, torch.zeros_like(memory), torch.zeros_like(tgt), None),
-            peer(tgt, memory))
+            peer(tgt, memory),
+        )
 
 
 def test_positions_enter_queries_and_keys_only() -> None:
@@ -43,12 +45,14 @@ def test_positions_enter_queries_and_keys_only() -> None:
     with torch.no_grad():
         # Feeding src + pos as the input also puts pos into the values (and the residual); our
         # layer keeps it out of them, so the two must differ.
-        assert not torch.allclose(layer(src, pos, None), layer(src + pos, torch.zeros_like(pos),
-                                                               None))
+        assert not torch.allclose(
+            layer(src, pos, None), layer(src + pos, torch.zeros_like(pos), None)
+        )
     stark = Transformer(256, 8, 6, 6, 2048, 0.1)
     assert sum(p.numel() for p in stark.parameters()) == 17_363_456  # stark.md §4.2
     assert "decoder.norm.weight" in stark.state_dict()
     assert not any(k.startswith("encoder.norm") for k in stark.state_dict())
-    hs, memory = stark.eval()(torch.randn(464, 2, 256), torch.randn(464, 2, 256),
-                              torch.randn(1, 256))
+    hs, memory = stark.eval()(
+        torch.randn(464, 2, 256), torch.randn(464, 2, 256), torch.randn(1, 256)
+    )
     assert hs.shape == (1, 2, 256) and memory.shape == (464, 2, 256)

@@ -24,8 +24,14 @@ def add_parser(
     sub = p.add_subparsers(dest="model_action", metavar="ACTION", required=True)
     info = sub.add_parser("info", help="summarise a model config or checkpoint")
     info.add_argument("source", type=Path, help="experiment/model YAML, checkpoint or .safetensors")
-    info.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                      help="config override (YAML sources only), e.g. model.backbone.name=resnet18")
+    info.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="config override (YAML sources only), e.g. model.backbone.name=resnet18",
+    )
     imp = sub.add_parser("import-stark", help="official STARK .pth.tar → tirdtrack checkpoint")
     imp.add_argument("official", type=Path)
     imp.add_argument("out", type=Path)

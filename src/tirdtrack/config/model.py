@@ -32,7 +32,12 @@ __all__ = [
 
 #: Backbone trunks ``build_model`` knows (all truncated to stride 16).
 BACKBONES = (
-    "resnet18", "resnet34", "resnet50", "resnet101", "mobilenet_v3_small", "mobilenet_v3_large",
+    "resnet18",
+    "resnet34",
+    "resnet50",
+    "resnet101",
+    "mobilenet_v3_small",
+    "mobilenet_v3_large",
 )
 #: How a 1-channel modality (TIR, depth) reaches a 3-channel backbone: the paper's adaptation layer
 #: (3×3 conv, ReLU, 1×1 conv) or plain channel replication (the ablation). RGB is always direct.
@@ -107,22 +112,29 @@ class ModelConfig:
     def __post_init__(self) -> None:
         bad = [m for m in self.modalities if m not in ("tir", "depth", "rgb")]
         if not self.modalities or bad or len(set(self.modalities)) != len(self.modalities):
-            raise ValueError(f"model.modalities: need distinct names from tir, depth, rgb; "
-                             f"got {list(self.modalities)}")
+            raise ValueError(
+                f"model.modalities: need distinct names from tir, depth, rgb; "
+                f"got {list(self.modalities)}"
+            )
         if self.input_layer not in INPUT_LAYERS:
-            raise ValueError(f"model.input_layer must be one of {INPUT_LAYERS}, "
-                             f"got {self.input_layer!r}")
+            raise ValueError(
+                f"model.input_layer must be one of {INPUT_LAYERS}, got {self.input_layer!r}"
+            )
         if self.backbone.name not in BACKBONES:
-            raise ValueError(f"model.backbone.name must be one of {BACKBONES}, "
-                             f"got {self.backbone.name!r}")
+            raise ValueError(
+                f"model.backbone.name must be one of {BACKBONES}, got {self.backbone.name!r}"
+            )
         if self.head.merge not in MERGES:
             raise ValueError(f"model.head.merge must be one of {MERGES}, got {self.head.merge!r}")
         if self.transformer.d_model % self.transformer.nhead:
-            raise ValueError(f"model.transformer.d_model ({self.transformer.d_model}) must be "
-                             f"divisible by nhead ({self.transformer.nhead})")
+            raise ValueError(
+                f"model.transformer.d_model ({self.transformer.d_model}) must be "
+                f"divisible by nhead ({self.transformer.nhead})"
+            )
         if self.head.channels % 8 or self.head.channels < 8:
-            raise ValueError(f"model.head.channels must be a positive multiple of 8, "
-                             f"got {self.head.channels}")
+            raise ValueError(
+                f"model.head.channels must be a positive multiple of 8, got {self.head.channels}"
+            )
         for key in ("template_size", "search_size"):
             size = getattr(self, key)
             if size <= 0 or size % 16:
@@ -132,8 +144,9 @@ class ModelConfig:
         if self.adapter_hidden < 1 or self.transformer.enc_layers < 0:
             raise ValueError("model.adapter_hidden must be >= 1 and enc_layers >= 0")
         if self.transformer.dec_layers < 1:
-            raise ValueError(f"model.transformer.dec_layers must be >= 1, "
-                             f"got {self.transformer.dec_layers}")
+            raise ValueError(
+                f"model.transformer.dec_layers must be >= 1, got {self.transformer.dec_layers}"
+            )
 
 
 def model_config_to_dict(cfg: ModelConfig) -> dict[str, Any]:

@@ -61,14 +61,18 @@ class InputEncoding:
 
     def __post_init__(self) -> None:
         if self.tir_mode not in TIR_MODES:
-            raise ValueError(f"input encoding: tir_mode must be one of {TIR_MODES}, "
-                             f"got {self.tir_mode!r}")
+            raise ValueError(
+                f"input encoding: tir_mode must be one of {TIR_MODES}, got {self.tir_mode!r}"
+            )
         if not self.tir_max > self.tir_min:
-            raise ValueError(f"input encoding: tir_max ({self.tir_max}) must exceed tir_min "
-                             f"({self.tir_min})")
+            raise ValueError(
+                f"input encoding: tir_max ({self.tir_max}) must exceed tir_min ({self.tir_min})"
+            )
         if not (self.depth_max_m > self.depth_min_m >= 0.0):
-            raise ValueError(f"input encoding: need 0 <= depth_min_m < depth_max_m, got "
-                             f"[{self.depth_min_m}, {self.depth_max_m}]")
+            raise ValueError(
+                f"input encoding: need 0 <= depth_min_m < depth_max_m, got "
+                f"[{self.depth_min_m}, {self.depth_max_m}]"
+            )
 
 
 def input_channels(modality: str, encoding: InputEncoding) -> int:
@@ -125,8 +129,10 @@ def encode_tir(
         out = np.where(hi > lo, (xf - lo) / np.maximum(hi - lo, 1e-12), 0.0)
     elif mode in ("range", "celsius"):
         if is_agc:
-            raise ValueError(f"encode_tir: mode {mode!r} needs raw counts but the frames are "
-                             "8-bit AGC; configure tir_mode='agc'")
+            raise ValueError(
+                f"encode_tir: mode {mode!r} needs raw counts but the frames are "
+                "8-bit AGC; configure tir_mode='agc'"
+            )
         if mode == "celsius":
             if encoding is None:
                 raise ValueError("encode_tir: mode 'celsius' needs the sequence's TirEncoding")
@@ -183,8 +189,9 @@ def encode(
     if modality == "tir":
         return encode_tir(crop, tir_encoding, encoding.tir_mode, encoding.tir_min, encoding.tir_max)
     if modality == "depth":
-        return encode_depth(crop, encoding.depth_min_m, encoding.depth_max_m,
-                            encoding.depth_valid_channel)
+        return encode_depth(
+            crop, encoding.depth_min_m, encoding.depth_max_m, encoding.depth_valid_channel
+        )
     if modality == "rgb":
         return encode_rgb(crop)
     raise ValueError(f"unknown modality {modality!r}; expected tir, depth or rgb")

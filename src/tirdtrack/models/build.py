@@ -21,8 +21,10 @@ def _input_layer(modality: str, channels: int, cfg: ModelConfig) -> nn.Module:
         return nn.Identity()
     if cfg.input_layer == "replicate":
         if channels != 1:
-            raise ValueError(f"model.input_layer 'replicate' needs a 1-channel {modality} input, "
-                             f"got {channels} channels (disable encoding.depth_valid_channel)")
+            raise ValueError(
+                f"model.input_layer 'replicate' needs a 1-channel {modality} input, "
+                f"got {channels} channels (disable encoding.depth_valid_channel)"
+            )
         return ChannelReplicate()
     return AdaptationLayer(channels, cfg.adapter_hidden)
 
@@ -42,8 +44,14 @@ def build_model(cfg: ModelConfig) -> TrackerNet:
     return TrackerNet(
         streams=streams,
         in_channels=channels,
-        transformer=Transformer(tcfg.d_model, tcfg.nhead, tcfg.enc_layers, tcfg.dec_layers,
-                                tcfg.dim_feedforward, tcfg.dropout),
+        transformer=Transformer(
+            tcfg.d_model,
+            tcfg.nhead,
+            tcfg.enc_layers,
+            tcfg.dec_layers,
+            tcfg.dim_feedforward,
+            tcfg.dropout,
+        ),
         box_head=CornerHead(tcfg.d_model, cfg.head.channels, cfg.head.corner_offset),
         merge=SearchMerge(cfg.head.merge, tcfg.d_model, len(cfg.modalities)),
         score_head=ScoreHead(tcfg.d_model) if cfg.head.score_head else None,

@@ -54,8 +54,11 @@ FORMAT_VERSION = 1
 def versions() -> dict[str, str]:
     """Versions recorded in every checkpoint."""
     # str(): torch.__version__ is a TorchVersion, which weights_only loading refuses.
-    return {"tirdtrack": str(__version__), "torch": str(torch.__version__),
-            "torchvision": str(torchvision.__version__)}
+    return {
+        "tirdtrack": str(__version__),
+        "torch": str(torch.__version__),
+        "torchvision": str(torchvision.__version__),
+    }
 
 
 def _plain(value: Any) -> Any:
@@ -79,8 +82,10 @@ def _split_config(cfg: Any) -> tuple[ModelConfig, Any]:
         return cfg, None
     model_cfg = getattr(cfg, "model", None)
     if not isinstance(model_cfg, ModelConfig):
-        raise TypeError(f"save_checkpoint: cfg must be a ModelConfig or have a .model ModelConfig, "
-                        f"got {type(cfg).__name__}")
+        raise TypeError(
+            f"save_checkpoint: cfg must be a ModelConfig or have a .model ModelConfig, "
+            f"got {type(cfg).__name__}"
+        )
     return model_cfg, cfg
 
 
@@ -141,11 +146,15 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
     except pickle.UnpicklingError as exc:  # weights-only refusal of a pickled object
         raise ValueError(f"{path}: not a weights-only checkpoint: {exc}") from exc
     if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"{path}: not a {CHECKPOINT_FORMAT} file (for official STARK files use "
-                         "load_official_stark)")
+        raise ValueError(
+            f"{path}: not a {CHECKPOINT_FORMAT} file (for official STARK files use "
+            "load_official_stark)"
+        )
     if ckpt.get("format_version", 0) > FORMAT_VERSION:
-        raise ValueError(f"{path}: checkpoint format_version {ckpt['format_version']} is newer "
-                         f"than this tirdtrack reads ({FORMAT_VERSION})")
+        raise ValueError(
+            f"{path}: checkpoint format_version {ckpt['format_version']} is newer "
+            f"than this tirdtrack reads ({FORMAT_VERSION})"
+        )
     return ckpt
 
 
@@ -155,12 +164,16 @@ def _load_state(path: Path, model: TrackerNet, state: Mapping[str, torch.Tensor]
     missing = sorted(set(ours) - set(state))
     unexpected = sorted(set(state) - set(ours))
     if missing or unexpected:
-        raise ValueError(f"{path}: state dict does not match its config: missing {missing[:5]}, "
-                         f"unexpected {unexpected[:5]}")
+        raise ValueError(
+            f"{path}: state dict does not match its config: missing {missing[:5]}, "
+            f"unexpected {unexpected[:5]}"
+        )
     for k, v in state.items():
         if tuple(v.shape) != tuple(ours[k].shape):
-            raise ValueError(f"{path}: tensor {k!r} has shape {tuple(v.shape)}, the config "
-                             f"builds {tuple(ours[k].shape)}")
+            raise ValueError(
+                f"{path}: tensor {k!r} has shape {tuple(v.shape)}, the config "
+                f"builds {tuple(ours[k].shape)}"
+            )
     model.load_state_dict(state, strict=True)
 
 
@@ -181,8 +194,11 @@ def export_safetensors(path: str | Path, model: TrackerNet, cfg: ModelConfig) ->
     is enough for ``load_safetensors``.
     """
     path = Path(path)
-    meta = {"format": CHECKPOINT_FORMAT, "model_config": model_config_to_dict(cfg),
-            "versions": versions()}
+    meta = {
+        "format": CHECKPOINT_FORMAT,
+        "model_config": model_config_to_dict(cfg),
+        "versions": versions(),
+    }
     text = json.dumps(meta, indent=2, sort_keys=True)
     # safetensors stores dense, unshared buffers only.
     state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
@@ -213,8 +229,9 @@ def load_safetensors(path: str | Path) -> tuple[TrackerNet, ModelConfig]:
         text = side.read_text() if side.is_file() else metadata["tirdtrack"]
         meta = json.loads(text)
     except (KeyError, json.JSONDecodeError) as exc:
-        raise ValueError(f"{path}: no tirdtrack model config beside it ({side.name}) or in its "
-                         f"metadata: {exc}") from exc
+        raise ValueError(
+            f"{path}: no tirdtrack model config beside it ({side.name}) or in its metadata: {exc}"
+        ) from exc
     cfg = model_config_from_dict(meta["model_config"], where=f"{path}: model_config")
     model = build_model(cfg)
     _load_state(path, model, state)

@@ -137,13 +137,16 @@ class TrackerNet(nn.Module):
     def _check(self, images: dict[str, torch.Tensor], size: int, what: str) -> None:
         missing = [m for m in self.modalities if m not in images]
         if missing:
-            raise ValueError(f"{what}: missing modalities {missing}; the model needs "
-                             f"{list(self.modalities)}")
+            raise ValueError(
+                f"{what}: missing modalities {missing}; the model needs {list(self.modalities)}"
+            )
         for m in self.modalities:
             x = images[m]
             if x.shape[-3] != self.in_channels[m] or x.shape[-2:] != (size, size):
-                raise ValueError(f"{what}[{m!r}]: expected (..., {self.in_channels[m]}, {size}, "
-                                 f"{size}), got {tuple(x.shape)}")
+                raise ValueError(
+                    f"{what}[{m!r}]: expected (..., {self.in_channels[m]}, {size}, "
+                    f"{size}), got {tuple(x.shape)}"
+                )
 
     def _tokens(
         self, images: dict[str, torch.Tensor], mask: torch.Tensor | None
@@ -158,8 +161,9 @@ class TrackerNet(nn.Module):
                 # Nearest downsampling of the image padding mask, as STARK's backbone does.
                 fmask = nn.functional.interpolate(mask[None].float(), size=(height, width))
                 fmask = fmask.to(torch.bool)[0]
-            pos = sine_position_encoding(fmask, height, width, self.d_model // 2,
-                                         device=feat.device)
+            pos = sine_position_encoding(
+                fmask, height, width, self.d_model // 2, device=feat.device
+            )
             pos = pos.flatten(2).permute(2, 0, 1).expand(-1, batch, -1)
             if self.modality_embed is not None:
                 # Both modalities share pixel positions; the embedding tells them apart. It joins
@@ -191,11 +195,16 @@ class TrackerNet(nn.Module):
             # Encoded once and shared by every slot: identical to encoding duplicates.
             return TemplateCache((tok,) * n, (pos,) * n, (mask,) * n)
         if first.shape[1] != self.num_templates:
-            raise ValueError(f"template: expected {self.num_templates} template slots, got "
-                             f"{first.shape[1]}")
-        slots = [self._tokens({m: template[m][:, t] for m in self.modalities},
-                              template_mask[:, t] if template_mask is not None else None)
-                 for t in range(self.num_templates)]
+            raise ValueError(
+                f"template: expected {self.num_templates} template slots, got {first.shape[1]}"
+            )
+        slots = [
+            self._tokens(
+                {m: template[m][:, t] for m in self.modalities},
+                template_mask[:, t] if template_mask is not None else None,
+            )
+            for t in range(self.num_templates)
+        ]
         return TemplateCache(*(tuple(s[k] for s in slots) for k in range(3)))
 
     def update_template(
@@ -212,10 +221,14 @@ class TrackerNet(nn.Module):
         tok, pos, mask = self._tokens(template, template_mask)
 
         def put(seq: tuple, value: object) -> tuple:
-            return (*seq[:slot], value, *seq[slot + 1:])
+            return (*seq[:slot], value, *seq[slot + 1 :])
 
-        return replace(cache, tokens=put(cache.tokens, tok), pos=put(cache.pos, pos),
-                       masks=put(cache.masks, mask))
+        return replace(
+            cache,
+            tokens=put(cache.tokens, tok),
+            pos=put(cache.pos, pos),
+            masks=put(cache.masks, mask),
+        )
 
     def forward_search(
         self,
@@ -245,9 +258,15 @@ class TrackerNet(nn.Module):
         if any(mk is not None for mk in masks):
             lengths = [t.shape[0] for t in (*cache.tokens, x_tok)]
             batch = x_tok.shape[1]
-            mask = torch.cat([mk if mk is not None else
-                              torch.zeros(batch, n, dtype=torch.bool, device=x_tok.device)
-                              for mk, n in zip(masks, lengths, strict=True)], dim=1)
+            mask = torch.cat(
+                [
+                    mk
+                    if mk is not None
+                    else torch.zeros(batch, n, dtype=torch.bool, device=x_tok.device)
+                    for mk, n in zip(masks, lengths, strict=True)
+                ],
+                dim=1,
+            )
         hs, memory = self.transformer(src, pos, self.query_embed.weight, mask)
         query = hs[0]  # (B, D): the single target query
         n_search = x_tok.shape[0]
@@ -260,8 +279,15 @@ class TrackerNet(nn.Module):
             opt = (part * att).transpose(1, 2)
             maps.append(opt.reshape(opt.shape[0], self.d_model, side, side))
         xyxy = self.box_head(self.merge(maps))
-        cxcywh = torch.stack(((xyxy[:, 0] + xyxy[:, 2]) / 2, (xyxy[:, 1] + xyxy[:, 3]) / 2,
-                              xyxy[:, 2] - xyxy[:, 0], xyxy[:, 3] - xyxy[:, 1]), dim=1)
+        cxcywh = torch.stack(
+            (
+                (xyxy[:, 0] + xyxy[:, 2]) / 2,
+                (xyxy[:, 1] + xyxy[:, 3]) / 2,
+                xyxy[:, 2] - xyxy[:, 0],
+                xyxy[:, 3] - xyxy[:, 1],
+            ),
+            dim=1,
+        )
         out = {"boxes": cxcywh, "boxes_xyxy": xyxy}
         if self.score_head is not None:
             out["score_logits"] = self.score_head(query)
@@ -275,5 +301,6 @@ class TrackerNet(nn.Module):
         search_mask: torch.Tensor | None = None,
     ) -> dict[str, torch.Tensor]:
         """``encode_template`` + ``forward_search`` (training path); see those for shapes."""
-        return self.forward_search(self.encode_template(template, template_mask), search,
-                                   search_mask)
+        return self.forward_search(
+            self.encode_template(template, template_mask), search, search_mask
+        )

@@ -59,7 +59,7 @@ def from_official_name(name: str) -> str:
     """Official STARK state-dict key → our ``TrackerNet`` key (ValueError if unknown)."""
     for theirs, ours in _PREFIXES:
         if name.startswith(theirs):
-            return ours + name[len(theirs):]
+            return ours + name[len(theirs) :]
     raise ValueError(f"official STARK tensor {name!r} has no counterpart in the name map")
 
 
@@ -67,7 +67,7 @@ def to_official_name(name: str) -> str:
     """Our key → official STARK key (inverse of ``from_official_name``)."""
     for theirs, ours in _PREFIXES:
         if name.startswith(ours):
-            return theirs + name[len(ours):]
+            return theirs + name[len(ours) :]
     raise ValueError(f"tensor {name!r} has no official STARK counterpart")
 
 
@@ -81,8 +81,12 @@ def official_stark_config(spatio_temporal: bool = False, depth: int = 50) -> Mod
     backbone = BackboneConfig(name=f"resnet{depth}")
     if not spatio_temporal:
         return ModelConfig(name=f"stark_s{depth}", backbone=backbone)
-    return ModelConfig(name=f"stark_st{depth}", num_templates=2, backbone=backbone,
-                       head=HeadConfig(score_head=True))
+    return ModelConfig(
+        name=f"stark_st{depth}",
+        num_templates=2,
+        backbone=backbone,
+        head=HeadConfig(score_head=True),
+    )
 
 
 class _Inert:
@@ -175,21 +179,39 @@ def read_official_checkpoint(path: str | Path) -> dict[str, torch.Tensor]:
         raise FileNotFoundError(f"official STARK checkpoint not found: {path}")
     _RestrictedUnpickler.refused = set()
     try:
-        ckpt = torch.load(path, map_location="cpu", pickle_module=_restricted,
-                          weights_only=False)
-    except (RuntimeError, EOFError, pickle.UnpicklingError, ValueError, KeyError,
-            AttributeError, IndexError, TypeError) as exc:
-        raise ValueError(f"{path}: not a readable STARK checkpoint (truncated or corrupt?): "
-                         f"{exc}") from exc
+        ckpt = torch.load(path, map_location="cpu", pickle_module=_restricted, weights_only=False)
+    except (
+        RuntimeError,
+        EOFError,
+        pickle.UnpicklingError,
+        ValueError,
+        KeyError,
+        AttributeError,
+        IndexError,
+        TypeError,
+    ) as exc:
+        raise ValueError(
+            f"{path}: not a readable STARK checkpoint (truncated or corrupt?): {exc}"
+        ) from exc
     if _RestrictedUnpickler.refused:
-        log.info("%s: replaced pickled objects by inert stand-ins: %s", path,
-                 ", ".join(sorted(_RestrictedUnpickler.refused)))
+        log.info(
+            "%s: replaced pickled objects by inert stand-ins: %s",
+            path,
+            ", ".join(sorted(_RestrictedUnpickler.refused)),
+        )
     net = ckpt.get("net") if isinstance(ckpt, dict) else None
     if not isinstance(net, dict) or not all(isinstance(v, torch.Tensor) for v in net.values()):
-        raise ValueError(f"{path}: expected a dict with a 'net' state dict of tensors "
-                         f"(official STARK format), got {type(ckpt).__name__}")
-    log.info("%s: net_type=%r, epoch=%r, %d tensors", path, ckpt.get("net_type"),
-             ckpt.get("epoch"), len(net))
+        raise ValueError(
+            f"{path}: expected a dict with a 'net' state dict of tensors "
+            f"(official STARK format), got {type(ckpt).__name__}"
+        )
+    log.info(
+        "%s: net_type=%r, epoch=%r, %d tensors",
+        path,
+        ckpt.get("net_type"),
+        ckpt.get("epoch"),
+        len(net),
+    )
     return dict(net)
 
 
@@ -215,16 +237,22 @@ def load_official_stark(path: str | Path) -> TrackerNet:
         except ValueError as exc:
             raise ValueError(f"{path}: {exc}") from None
         if name not in ours:
-            raise ValueError(f"{path}: official tensor {key!r} maps to {name!r}, which the "
-                             f"STARK-{'ST' if spatio_temporal else 'S'}{depth} model lacks")
+            raise ValueError(
+                f"{path}: official tensor {key!r} maps to {name!r}, which the "
+                f"STARK-{'ST' if spatio_temporal else 'S'}{depth} model lacks"
+            )
         if tuple(ours[name].shape) != tuple(value.shape):
-            raise ValueError(f"{path}: tensor {key!r} has shape {tuple(value.shape)}, expected "
-                             f"{tuple(ours[name].shape)} for {name!r}")
+            raise ValueError(
+                f"{path}: tensor {key!r} has shape {tuple(value.shape)}, expected "
+                f"{tuple(ours[name].shape)} for {name!r}"
+            )
         mapped[name] = value
     missing = sorted(set(ours) - set(mapped))
     if missing:
-        raise ValueError(f"{path}: {len(missing)} tensors missing, e.g. "
-                         f"{[to_official_name(n) for n in missing[:5]]}")
+        raise ValueError(
+            f"{path}: {len(missing)} tensors missing, e.g. "
+            f"{[to_official_name(n) for n in missing[:5]]}"
+        )
     model.load_state_dict(mapped, strict=True)
     return model.eval()
 

@@ -58,8 +58,10 @@ class TransferReport:
     skipped: list[str] = field(default_factory=list)
 
     def summary(self) -> str:
-        return (f"transfer from {self.source}: {len(self.loaded)} tensors loaded, "
-                f"{len(self.new)} new, {len(self.skipped)} source tensors skipped")
+        return (
+            f"transfer from {self.source}: {len(self.loaded)} tensors loaded, "
+            f"{len(self.new)} new, {len(self.skipped)} source tensors skipped"
+        )
 
 
 def read_source_state(source: str | Path) -> tuple[dict[str, torch.Tensor], str]:
@@ -76,8 +78,9 @@ def read_source_state(source: str | Path) -> tuple[dict[str, torch.Tensor], str]
         # Pickled objects inside: an official STARK file (the restricted reader handles it).
         obj = None
     except (RuntimeError, EOFError, zipfile.BadZipFile, OSError) as exc:
-        raise ValueError(f"{path}: cannot read transfer source (truncated or corrupt?): "
-                         f"{exc}") from exc
+        raise ValueError(
+            f"{path}: cannot read transfer source (truncated or corrupt?): {exc}"
+        ) from exc
     if obj is None or (isinstance(obj, dict) and "net" in obj):
         net = read_official_checkpoint(path)
         return {from_official_name(k): v for k, v in net.items()}, "official"
@@ -85,8 +88,10 @@ def read_source_state(source: str | Path) -> tuple[dict[str, torch.Tensor], str]
         return dict(obj["model_state"]), "ours"
     if isinstance(obj, dict) and obj and all(isinstance(v, torch.Tensor) for v in obj.values()):
         return dict(obj), "torchvision"
-    raise ValueError(f"{path}: not a tirdtrack checkpoint, an official STARK checkpoint or a "
-                     "torchvision state dict")
+    raise ValueError(
+        f"{path}: not a tirdtrack checkpoint, an official STARK checkpoint or a "
+        "torchvision state dict"
+    )
 
 
 def _part_of(name: str) -> str | None:
@@ -111,7 +116,7 @@ def _plan(
         for name in targets:
             m = _STREAM_RE.match(name)
             if m and m.group(2) == "backbone" and m.group(3).startswith("body."):
-                rest = m.group(3)[len("body."):]
+                rest = m.group(3)[len("body.") :]
                 # torchvision MobileNetV3 keeps its trunk under ``features.``; ResNets at top level.
                 for cand in (rest, f"features.{rest}"):
                     if cand in state:
@@ -120,12 +125,15 @@ def _plan(
     src_streams = sorted({m.group(1) for k in state if (m := _STREAM_RE.match(k))})
     if source_stream is None:
         if len(src_streams) != 1:
-            raise ValueError(f"transfer: the source has streams {src_streams}; name the one to "
-                             "copy with source_stream")
+            raise ValueError(
+                f"transfer: the source has streams {src_streams}; name the one to "
+                "copy with source_stream"
+            )
         source_stream = src_streams[0]
     elif source_stream not in src_streams:
-        raise ValueError(f"transfer: source_stream {source_stream!r} not in source streams "
-                         f"{src_streams}")
+        raise ValueError(
+            f"transfer: source_stream {source_stream!r} not in source streams {src_streams}"
+        )
     for name in targets:
         m = _STREAM_RE.match(name)
         cand = f"streams.{source_stream}.{m.group(2)}.{m.group(3)}" if m else name
@@ -160,12 +168,15 @@ def transfer_weights(
         log.info(report.summary())
         return report
     state, kind = read_source_state(source)
-    plan = {t: s for t, s in _plan(model, state, kind, source_stream).items()
-            if _part_of(t) in parts}
+    plan = {
+        t: s for t, s in _plan(model, state, kind, source_stream).items() if _part_of(t) in parts
+    }
     for t, s in plan.items():
         if tuple(state[s].shape) != tuple(targets[t].shape):
-            raise ValueError(f"{source}: cannot transfer {s!r} {tuple(state[s].shape)} into "
-                             f"{t!r} {tuple(targets[t].shape)}: shapes differ")
+            raise ValueError(
+                f"{source}: cannot transfer {s!r} {tuple(state[s].shape)} into "
+                f"{t!r} {tuple(targets[t].shape)}: shapes differ"
+            )
     with torch.no_grad():
         for t, s in plan.items():
             targets[t].copy_(state[s])

@@ -68,8 +68,13 @@ class TransformerDecoderLayer(nn.Module):
         q = tgt + query_pos
         attn = self.self_attn(q, q, tgt, need_weights=False)[0]
         tgt = self.norm1(tgt + self.dropout1(attn))
-        attn = self.multihead_attn(tgt + query_pos, memory + pos, memory,
-                                   key_padding_mask=key_padding_mask, need_weights=False)[0]
+        attn = self.multihead_attn(
+            tgt + query_pos,
+            memory + pos,
+            memory,
+            key_padding_mask=key_padding_mask,
+            need_weights=False,
+        )[0]
         tgt = self.norm2(tgt + self.dropout2(attn))
         ffn = self.linear2(self.dropout(torch.relu(self.linear1(tgt))))
         return self.norm3(tgt + self.dropout3(ffn))
@@ -124,10 +129,19 @@ class Transformer(nn.Module):
     ) -> None:
         super().__init__()
         self.d_model = d_model
-        self.encoder = _Encoder([TransformerEncoderLayer(d_model, nhead, dim_feedforward, dropout)
-                                 for _ in range(enc_layers)])
-        self.decoder = _Decoder([TransformerDecoderLayer(d_model, nhead, dim_feedforward, dropout)
-                                 for _ in range(dec_layers)], d_model)
+        self.encoder = _Encoder(
+            [
+                TransformerEncoderLayer(d_model, nhead, dim_feedforward, dropout)
+                for _ in range(enc_layers)
+            ]
+        )
+        self.decoder = _Decoder(
+            [
+                TransformerDecoderLayer(d_model, nhead, dim_feedforward, dropout)
+                for _ in range(dec_layers)
+            ],
+            d_model,
+        )
         # DETR's _reset_parameters: biases, LayerNorms and the query keep PyTorch defaults.
         for p in self.parameters():
             if p.dim() > 1:
