@@ -125,7 +125,7 @@ def test_sparse_depth_agrees_with_true_depth() -> None:
 def test_lidar_points_carry_exact_rings_and_times() -> None:
     spec = build_scenario("walk", 2, 1.0)
     sim = Simulator(spec, SMALL, seed=2)
-    pts = sim.lidar_sector(0, 6)
+    pts = sim.lidar_sector(0, sim.fov_sectors[0])
     t0 = sim.rig.lidar.t0_ns
     dt = (pts["t_ns"] - t0) % 55_296
     # Within a firing sequence the laser index is dt / 2.304 µs; its ring follows the table.

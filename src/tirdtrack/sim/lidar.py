@@ -10,8 +10,9 @@ ring 0 = −15°, ring 15 = +15°. Each laser sits ``Z_OFFSETS_MM`` above or bel
 Azimuth ``α`` is measured clockwise from the sensor's +x (forward) axis: a ray with elevation
 ``e`` has direction ``(cos e cos α, −cos e sin α, sin e)`` in the LiDAR frame (x forward, y left,
 z up). A sweep starts at ``cut_deg`` (behind the sensor, like the ROS driver's cut angle) and is
-split into 30° sectors; a sector is the unit of ray casting, of people posing (people are posed
-at the sector's mid time, at most 4.2 ms off at 600 rpm, i.e. 6 mm at walking speed) and of the
+split into 60° sectors, the default cut (210°) putting one sector at −30…+30°, i.e. over a
+50° camera; a sector is the unit of ray casting, of people posing (people are posed at the
+sector's mid time, at most 8.3 ms off at 600 rpm, i.e. 1.3 cm at walking speed) and of the
 random streams, so the same sector comes out identical whether the full sweep or only the
 camera's field of view is cast.
 """
@@ -59,7 +60,7 @@ RING_OF_LASER = tuple((e + 15) // 2 for e in ELEVATIONS_DEG)
 LASER_OF_RING = tuple(int(np.argsort(ELEVATIONS_DEG)[r]) for r in range(16))
 FIRING_CYCLE_NS = 55_296
 LASER_STEP_NS = 2_304
-SECTOR_DEG = 30.0
+SECTOR_DEG = 60.0
 N_SECTORS = int(360 / SECTOR_DEG)
 
 #: A point as written to raw sweep files: POINT_DTYPE plus ``time``, seconds after the sweep
@@ -110,7 +111,7 @@ class Vlp16:
     max_range_m: float = 100.0
     dropout: float = 0.01
     distance_lsb_m: float = 0.002
-    cut_deg: float = 180.0
+    cut_deg: float = 210.0
     t0_ns: int = 0
 
     @property

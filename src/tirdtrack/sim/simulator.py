@@ -6,7 +6,7 @@ the object-id buffer and the true depth; materials give radiance, which the sens
 into raw counts (and the 8-bit AGC video). The target is also cast alone, so its unoccluded pixel
 count, hence its visible fraction, comes for free.
 
-The VLP-16 is simulated sector by sector (30° of azimuth, see :mod:`.lidar`) with per-point
+The VLP-16 is simulated sector by sector (60° of azimuth, see :mod:`.lidar`) with per-point
 firing times; only the sectors that can fall into the camera's field of view are cast unless full
 sweeps are asked for. Each thermal frame is paired with the points fired within ±50 ms of it (one
 rotation, so every direction exactly once) by the project's own sync code
