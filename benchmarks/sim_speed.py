@@ -85,7 +85,7 @@ def main() -> None:
         f"| thermal sensor (blur, vignetting, FPN, NETD, counts), per frame | {1000 / sensor:.2f} |"
     )
     print(
-        f"| VLP-16 camera-field pass ({len(sim.fov_sectors)} sectors), per sweep = 2.5 frames "
+        f"| VLP-16 camera-field pass ({len(sim.fov_sectors)} sector(s)), per sweep = 2.5 frames "
         f"| {1000 / lidar:.2f} |"
     )
 
