@@ -38,18 +38,28 @@ class CornerHead(nn.Module):
         return x
 
     def _soft_argmax(self, score: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Expected corner in crop pixels ``(x, y)`` over the softmax of the score map."""
         batch, _, height, width = score.shape
         prob = score.reshape(batch, height * width).softmax(dim=1)
-        # index × stride / (size × stride) = index / size: the stride cancels.
-        xs = (torch.arange(width, dtype=prob.dtype, device=prob.device) + self.offset) / width
-        ys = (torch.arange(height, dtype=prob.dtype, device=prob.device) + self.offset) / height
-        prob = prob.reshape(batch, height, width)
-        return (prob.sum(1) * xs).sum(1), (prob.sum(2) * ys).sum(1)
+        # Flattened coordinate vectors in pixels (cell index × stride), summed in the official
+        # order so an official checkpoint reproduces the official corners to the last bit.
+        cols = (torch.arange(width, dtype=prob.dtype, device=prob.device) + self.offset) * 16
+        rows = (torch.arange(height, dtype=prob.dtype, device=prob.device) + self.offset) * 16
+        coord_x = cols.repeat(height)
+        coord_y = rows.repeat_interleave(width)
+        return (coord_x * prob).sum(dim=1), (coord_y * prob).sum(dim=1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        height, width = x.shape[-2:]
         x1, y1 = self._soft_argmax(self._branch(x, "tl"))
         x2, y2 = self._soft_argmax(self._branch(x, "br"))
-        return torch.stack((x1, y1, x2, y2), dim=1)
+        corners = torch.stack((x1, y1, x2, y2), dim=1)
+        # Normalise by the crop size (feature size × stride 16), as STARK divides by img_sz.
+        scale = (
+            torch.tensor([width, height, width, height], dtype=corners.dtype, device=corners.device)
+            * 16
+        )
+        return corners / scale
 
 
 class ScoreHead(nn.Module):
