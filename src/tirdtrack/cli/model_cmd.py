@@ -20,7 +20,18 @@ if TYPE_CHECKING:  # torch stays unimported until a command runs (fast ``--help`
 def add_parser(
     subparsers: argparse._SubParsersAction, name: str, help_text: str
 ) -> argparse.ArgumentParser:
-    p = subparsers.add_parser(name, help=help_text, description=__doc__)
+    p = subparsers.add_parser(
+        name,
+        help=help_text,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=(
+            "Inspect a model, import official STARK weights, export to safetensors.\n\n"
+            "  info CONFIG.yaml|CKPT               streams, crops, parameters per part, size\n"
+            "  import-stark OFFICIAL.pth.tar OUT   official STARK-S50/ST50/ST101 (restricted\n"
+            "                                      unpickler) -> checkpoint for track --model\n"
+            "  export CKPT OUT.safetensors         weights + OUT.json (the model config)"
+        ),
+    )
     sub = p.add_subparsers(dest="model_action", metavar="ACTION", required=True)
     info = sub.add_parser("info", help="summarise a model config or checkpoint")
     info.add_argument("source", type=Path, help="experiment/model YAML, checkpoint or .safetensors")
