@@ -14,6 +14,7 @@ and the median per-call time is reported (robust to other jobs sharing the CPU).
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 from pathlib import Path
@@ -63,6 +64,12 @@ def main() -> None:
                     net.forward_search(cache, search)
                 times[name].append((time.perf_counter() - t0) / args.iters * 1e3)
     base = statistics.median(times[next(iter(nets))])
+    # Other jobs on a shared CPU change absolute figures a lot: say how busy it was.
+    load1, load5, _ = os.getloadavg()
+    print(
+        f"_{os.cpu_count()}-CPU machine, load average {load1:.1f} (1 min) / {load5:.1f} (5 min) "
+        f"at the end of timing; torch {torch.__version__}, {args.threads} threads_\n"
+    )
     print(
         f"| model | modalities | backbone | template/search px | params (M) | weights fp32 (MB) "
         f"| GFLOPs/frame | latency ms (median, {args.threads} thr) | × first |"
