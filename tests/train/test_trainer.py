@@ -164,3 +164,50 @@ def test_amp_on_gpu(amp: str, tmp_path: Path, tiny, sim_generator) -> None:  # t
     assert res.epochs_done == 1 and torch.isfinite(torch.tensor(res.history[-1]["train/total"]))
     extra = read_checkpoint(res.final_checkpoint)["extra"]  # type: ignore[arg-type]
     assert (extra["scaler"] is not None) == (amp == "fp16")
+
+
+@pytest.mark.slow
+def test_overfits_one_batch(tiny) -> None:  # type: ignore[no-untyped-def]
+    # the whole chain (crops, targets, objective, groups, clipping) must carry a learning signal:
+    # a tiny model repeatedly shown one batch moves from no overlap towards the targets (the
+    # tiny sizes learn slowly; the real fast model reaches IoU ~0.68 in 40 steps, docs/training.md)
+    from tirdtrack.data import CropGeometry, build_pair_dataset, synthetic_dataset
+    from tirdtrack.models import build_model
+    from tirdtrack.train import Trainer
+
+    cfg = load_config(
+        CONFIGS / "stark_t_fast.yaml",
+        [
+            *tiny,
+            "train.lr=1e-3",
+            "train.batch_size=4",
+            "train.samples_per_epoch=4",
+            "model.transformer.dropout=0",
+            "train.backbone_lr_mult=1",
+        ],
+    )
+    torch.manual_seed(0)
+    model = build_model(cfg.model)
+    seqs = synthetic_dataset(2, n_frames=12, width=96, height=72)
+    ds = build_pair_dataset(
+        cfg.data,
+        [seqs],
+        [1.0],
+        CropGeometry.from_model(model),
+        ("tir",),
+        cfg.model.encoding,
+        4,
+        seed=1,
+        train=False,
+    )
+    from torch.utils.data import default_collate
+
+    batch = default_collate([ds[i] for i in range(4)])
+    trainer = Trainer(cfg, model, ds, None, Path("unused"), torch.device("cpu"))
+    trainer.scheduler.step = lambda *a, **k: None  # type: ignore[method-assign]  # constant lr
+    model.train()
+    first = trainer.step(batch)
+    for _ in range(100):
+        last = trainer.step(batch)
+    assert first["iou"] < 0.05 and last["iou"] > 0.1
+    assert last["total"] < 0.75 * first["total"]
