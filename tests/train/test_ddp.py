@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import socket
 from pathlib import Path
 
@@ -50,9 +51,22 @@ def test_two_process_gloo(tmp_path: Path, tiny, sim_generator) -> None:  # type:
         "train.val_samples=3",  # uneven validation shards (2 + 1 batches) must not deadlock
         "train.val_ao_sequences=3",
     ]
-    mp.spawn(
-        _worker, args=(2, _free_port(), over, str(tmp_path), sim_generator), nprocs=2, join=True
-    )
+    # the free port can be taken by another job between choosing and binding it (CI shares the
+    # machine); only such rendezvous failures are retried, with a fresh port and folder
+    for attempt in range(3):
+        try:
+            mp.spawn(
+                _worker,
+                args=(2, _free_port(), over, str(tmp_path), sim_generator),
+                nprocs=2,
+                join=True,
+            )
+            break
+        except mp.ProcessRaisedException as exc:
+            network = ("Address already in use", "EADDRINUSE", "Connection", "timed out")
+            if attempt == 2 or not any(k in str(exc) for k in network):
+                raise
+            shutil.rmtree(tmp_path / "runs", ignore_errors=True)
     run = tmp_path / "runs" / "tird_fast-001"
     assert not (tmp_path / "runs" / "tird_fast-002").exists()  # one shared run directory
     ckpt = read_checkpoint(run / "final.pt")
