@@ -18,7 +18,6 @@ Encodings are the model's (``tirdtrack.core.modality``), never per-frame rescali
 
 from __future__ import annotations
 
-import logging
 from dataclasses import dataclass
 from typing import Any
 
@@ -42,8 +41,6 @@ from .augment import augment_depth, augment_rgb, augment_tir, flip_box_xywh_norm
 from .sampler import PairSampler, SampleSpec, sample_rng
 
 __all__ = ["CropGeometry", "PairDataset", "SampleRejectedError"]
-
-log = logging.getLogger(__name__)
 
 #: Backbone stride: a search crop whose feature-resolution mask is all padding carries no content.
 FEATURE_STRIDE = 16
