@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from tinyseq import H, N, W, tiny_data, tiny_meta
+from .tinyseq import H, N, W, tiny_data, tiny_meta
 
 from tirdtrack.io import DatasetError
 from tirdtrack.io.dataset import (

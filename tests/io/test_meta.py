@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from tinyseq import tiny_meta
+from .tinyseq import tiny_meta
 
 from tirdtrack.core.sequence import SequenceMeta
 from tirdtrack.io import DatasetError

@@ -6,7 +6,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from tinyseq import H, W
+from .tinyseq import H, W
 
 from tirdtrack.io.images import read_image
 from tirdtrack.io.preview import (

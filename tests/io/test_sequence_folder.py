@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tinyseq import H, N, W, tiny_data, tiny_meta
+from .tinyseq import H, N, W, tiny_data, tiny_meta
 
 from tirdtrack.core.sequence import TirEncoding
 from tirdtrack.io import DatasetError

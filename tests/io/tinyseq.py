@@ -1,6 +1,6 @@
 """Tiny sequences for the io tests: 5 frames of 16×12 pixels, every modality, exact values.
 
-A plain module (not conftest) so test files can import the builders: ``from tinyseq import ...``.
+A plain module (not conftest) so test files can import the builders: ``from .tinyseq import ...``.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
-from models_tiny import CONFIGS
+from .models_tiny import CONFIGS
 
 from tirdtrack.config.loader import load_config
 from tirdtrack.config.model import (

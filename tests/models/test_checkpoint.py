@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from models_tiny import inputs, tiny_config
+from .models_tiny import inputs, tiny_config
 
 from tirdtrack.config.schema import ExperimentConfig
 from tirdtrack.models import (

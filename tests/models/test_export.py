@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 import torch
-from models_tiny import inputs, tiny_config
+from .models_tiny import inputs, tiny_config
 
 from tirdtrack.models import TrackerNet, build_model
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 import torch
-from models_tiny import ALL_CONFIGS, inputs, tiny_config
+from .models_tiny import ALL_CONFIGS, inputs, tiny_config
 
 from tirdtrack.config.model import ModelConfig
 from tirdtrack.models import build_model, split_backbone_params

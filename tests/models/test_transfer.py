@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import torch
 import torchvision
-from models_tiny import tiny_config
+from .models_tiny import tiny_config
 
 from tirdtrack.models import build_model, save_checkpoint, to_official_state_dict, transfer_weights
 

@@ -2,7 +2,7 @@
 warm distractor, a LiDAR-like sparse depth image, and absent frames when the walker leaves.
 
 Also the tiny tracker-network config the tests build untrained models from. A plain module (not
-conftest) so test files can import it: ``from blobworld import ...``.
+conftest) so test files can import it: ``from .blobworld import ...``.
 """
 
 from __future__ import annotations

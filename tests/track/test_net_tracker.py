@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import torch
-from blobworld import H, W, blob_sequence, tiny_config
+from .blobworld import H, W, blob_sequence, tiny_config
 
 from tirdtrack.config.model import (
     InputEncoding,

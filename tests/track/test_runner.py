@@ -66,7 +66,7 @@ def test_parallel_workers_give_the_same_boxes(
 
 
 def test_sequence_opening_with_target_hidden_starts_at_first_box(tmp_path: Path) -> None:
-    from blobworld import blob_sequence
+    from tests.track.blobworld import blob_sequence
 
     seq = blob_sequence(6)
     seq.gt_xywh[:2] = np.nan
@@ -113,7 +113,7 @@ def test_baselines_on_simulated_dataset_through_track_and_eval(
 @pytest.mark.slow
 def test_untrained_tiny_model_on_simulated_sequence(sim_dataset: Path) -> None:
     import torch
-    from blobworld import tiny_config
+    from tests.track.blobworld import tiny_config
 
     from tirdtrack.models import build_model
     from tirdtrack.track.net_tracker import NetTracker
