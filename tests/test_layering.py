@@ -22,7 +22,16 @@ ALLOWED: dict[str, set[str]] = {
     "track": {"core", "io", "models", "config"},
     "eval": {"core", "io"},
     "cli": {
-        "core", "config", "io", "sim", "convert", "data", "models", "train", "track", "eval",
+        "core",
+        "config",
+        "io",
+        "sim",
+        "convert",
+        "data",
+        "models",
+        "train",
+        "track",
+        "eval",
         "demo",
     },
 }

@@ -30,10 +30,12 @@ def test_conversions_hand_values() -> None:
 def test_conversion_round_trips(boxes: list) -> None:
     b = np.array(boxes)
     for mode in B.BoxMode:
-        np.testing.assert_allclose(B.convert_box(B.convert_box(b, "xywh", mode), mode, "xywh"), b,
-                                   rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(B.denormalize_box(B.normalize_box(b, 256, 192), 256, 192), b,
-                               rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(
+            B.convert_box(B.convert_box(b, "xywh", mode), mode, "xywh"), b, rtol=1e-9, atol=1e-9
+        )
+    np.testing.assert_allclose(
+        B.denormalize_box(B.normalize_box(b, 256, 192), 256, 192), b, rtol=1e-12, atol=1e-9
+    )
 
 
 def test_iou_hand_values() -> None:

@@ -1,4 +1,4 @@
-"""Pinhole camera: projection hand values, distortion parity with OpenCV, unprojection round trip."""
+"""Pinhole camera: projection hand values, distortion parity with OpenCV, unproject round trip."""
 
 from __future__ import annotations
 

@@ -52,6 +52,8 @@ def test_validation() -> None:
 
 def test_counts_to_celsius() -> None:
     enc = TirEncoding(16, "raw", counts_to_c_gain=0.01, counts_to_c_offset=-273.15)
-    np.testing.assert_allclose(enc.counts_to_c(np.array([30815], dtype=np.uint16)), [35.0], atol=1e-3)
+    np.testing.assert_allclose(
+        enc.counts_to_c(np.array([30815], dtype=np.uint16)), [35.0], atol=1e-3
+    )
     with pytest.raises(ValueError, match="calibration"):
         TirEncoding().counts_to_c(np.zeros(1))

@@ -6,6 +6,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+
 from .tinyseq import tiny_data, tiny_meta
 
 

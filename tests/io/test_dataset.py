@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from .tinyseq import H, N, W, tiny_data, tiny_meta
 
 from tirdtrack.io import DatasetError
 from tirdtrack.io.dataset import (
@@ -22,6 +21,8 @@ from tirdtrack.io.dataset import (
     write_dataset_list,
 )
 from tirdtrack.io.sequence_folder import write_sequence
+
+from .tinyseq import H, N, W, tiny_data, tiny_meta
 
 Make = Callable[..., Path]
 

@@ -7,11 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from .tinyseq import tiny_meta
 
 from tirdtrack.core.sequence import SequenceMeta
 from tirdtrack.io import DatasetError
 from tirdtrack.io.meta import meta_from_dict, meta_to_dict, read_meta, write_meta
+
+from .tinyseq import tiny_meta
 
 
 def _assert_same(a: SequenceMeta, b: SequenceMeta) -> None:

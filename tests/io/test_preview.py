@@ -6,7 +6,6 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from .tinyseq import H, W
 
 from tirdtrack.io.images import read_image
 from tirdtrack.io.preview import (
@@ -18,6 +17,8 @@ from tirdtrack.io.preview import (
     write_preview,
 )
 from tirdtrack.io.sequence_folder import read_sequence
+
+from .tinyseq import H, W
 
 
 def test_depth_colours_are_fixed_not_min_max() -> None:

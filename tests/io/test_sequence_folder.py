@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from .tinyseq import H, N, W, tiny_data, tiny_meta
 
 from tirdtrack.core.sequence import TirEncoding
 from tirdtrack.io import DatasetError
@@ -21,6 +20,8 @@ from tirdtrack.io.sequence_folder import (
     write_groundtruth,
     write_sequence,
 )
+
+from .tinyseq import H, N, W, tiny_data, tiny_meta
 
 Make = Callable[..., Path]
 

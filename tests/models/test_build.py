@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
-from .models_tiny import CONFIGS
 
 from tirdtrack.config.loader import load_config
 from tirdtrack.config.model import (
@@ -16,6 +15,8 @@ from tirdtrack.config.model import (
     model_config_to_dict,
 )
 from tirdtrack.models import official_stark_config
+
+from .models_tiny import CONFIGS
 
 
 @pytest.mark.parametrize(("name", "st"), [("stark_s50", False), ("stark_st50", True)])

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import pytest
 import torch
-from .models_tiny import inputs, tiny_config
 
 from tirdtrack.config.schema import ExperimentConfig
 from tirdtrack.models import (
@@ -18,6 +17,8 @@ from tirdtrack.models import (
     save_checkpoint,
 )
 from tirdtrack.models.checkpoint import read_checkpoint
+
+from .models_tiny import inputs, tiny_config
 
 
 def _outputs(net: torch.nn.Module) -> dict[str, torch.Tensor]:

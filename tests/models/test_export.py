@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import pytest
 import torch
-from .models_tiny import inputs, tiny_config
 
 from tirdtrack.models import TrackerNet, build_model
+
+from .models_tiny import inputs, tiny_config
 
 BOOLEAN_OPS = ("masked_fill", "logical", "bitwise", "where", "eq.", "ne.", "lt.", "gt.")
 

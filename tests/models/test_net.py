@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import pytest
 import torch
-from .models_tiny import ALL_CONFIGS, inputs, tiny_config
 
 from tirdtrack.config.model import ModelConfig
 from tirdtrack.models import build_model, split_backbone_params
+
+from .models_tiny import ALL_CONFIGS, inputs, tiny_config
 
 
 @pytest.mark.parametrize("name", ALL_CONFIGS)

@@ -8,9 +8,10 @@ from pathlib import Path
 import pytest
 import torch
 import torchvision
-from .models_tiny import tiny_config
 
 from tirdtrack.models import build_model, save_checkpoint, to_official_state_dict, transfer_weights
+
+from .models_tiny import tiny_config
 
 
 def _hash(t: torch.Tensor) -> str:

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from .blobworld import CAMERA, H, W, blob_sequence
 
 from tirdtrack.core.boxes import box_iou
 from tirdtrack.track.baselines import HotBlob, IdentityTracker
 from tirdtrack.track.runner import track_sequence
+
+from .blobworld import CAMERA, H, W, blob_sequence
 
 
 def _in_image(boxes: np.ndarray) -> bool:

@@ -8,7 +8,6 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import torch
-from .blobworld import H, W, blob_sequence, tiny_config
 
 from tirdtrack.config.model import (
     InputEncoding,
@@ -19,6 +18,8 @@ from tirdtrack.models import build_model, save_checkpoint
 from tirdtrack.track.net_tracker import NetTracker
 from tirdtrack.track.registry import TrackerSpec, build_tracker
 from tirdtrack.track.runner import track_sequence
+
+from .blobworld import H, W, blob_sequence, tiny_config
 
 torch.set_num_threads(1)
 

@@ -113,8 +113,8 @@ def test_baselines_on_simulated_dataset_through_track_and_eval(
 @pytest.mark.slow
 def test_untrained_tiny_model_on_simulated_sequence(sim_dataset: Path) -> None:
     import torch
-    from tests.track.blobworld import tiny_config
 
+    from tests.track.blobworld import tiny_config
     from tirdtrack.models import build_model
     from tirdtrack.track.net_tracker import NetTracker
     from tirdtrack.track.runner import track_sequence

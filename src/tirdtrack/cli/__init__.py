@@ -1,1 +1,1 @@
-"""The ``tirdtrack`` command line: one subcommand per module, each parsing and calling the library."""
+"""The ``tirdtrack`` command line: one module per subcommand; each parses and calls the library."""

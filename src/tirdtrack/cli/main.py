@@ -22,7 +22,11 @@ from tirdtrack import __version__
 #: (command, module, one-line help). Add a line here when a command lands.
 COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("inspect", "tirdtrack.cli.inspect_cmd", "validate a sequence or dataset and summarise it"),
-    ("eval", "tirdtrack.cli.eval_cmd", "score result folders: tables, plots, per-scenario breakdown"),
+    (
+        "eval",
+        "tirdtrack.cli.eval_cmd",
+        "score result folders: tables, plots, per-scenario breakdown",
+    ),
     ("track", "tirdtrack.cli.track_cmd", "run a tracker over a dataset and write result files"),
     ("viz", "tirdtrack.cli.viz_cmd", "render a sequence with tracking results to mp4 or gif"),
     ("simulate", "tirdtrack.cli.simulate_cmd", "synthetic TIR + VLP-16 sequences with exact truth"),
@@ -43,10 +47,12 @@ class InputError(Exception):
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="tirdtrack",
-        description="Thermal + LiDAR-depth person tracking: simulate, convert, train, track, evaluate.",
+        description="Thermal + LiDAR-depth person tracking: simulate, convert, train, track.",
     )
     parser.add_argument("--version", action="version", version=f"tirdtrack {__version__}")
-    parser.add_argument("-v", "--verbose", action="count", default=0, help="more logging (-vv: debug)")
+    parser.add_argument(
+        "-v", "--verbose", action="count", default=0, help="more logging (-vv: debug)"
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, module, help_text in COMMANDS:
         mod = importlib.import_module(module)

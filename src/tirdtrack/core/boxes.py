@@ -9,7 +9,7 @@ All functions accept arrays of shape ``(..., 4)`` and broadcast over the leading
 
 from __future__ import annotations
 
-from enum import Enum
+from enum import StrEnum
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -20,28 +20,28 @@ if TYPE_CHECKING:
 __all__ = [
     "BoxMode",
     "box_area",
+    "box_giou",
     "box_iou",
     "box_iou_pairwise",
-    "box_giou",
     "clip_box_xywh",
     "convert_box",
+    "cxcywh_to_xywh",
     "cxcywh_to_xyxy",
+    "denormalize_box",
     "is_valid_box_xywh",
     "normalize_box",
-    "denormalize_box",
+    "torch_box_giou",
+    "torch_box_iou",
+    "torch_cxcywh_to_xyxy",
+    "torch_xyxy_to_cxcywh",
     "xywh_to_cxcywh",
     "xywh_to_xyxy",
     "xyxy_to_cxcywh",
     "xyxy_to_xywh",
-    "cxcywh_to_xywh",
-    "torch_box_iou",
-    "torch_box_giou",
-    "torch_cxcywh_to_xyxy",
-    "torch_xyxy_to_cxcywh",
 ]
 
 
-class BoxMode(str, Enum):
+class BoxMode(StrEnum):
     """Explicit box format tags (detectron2-style), used by :func:`convert_box`."""
 
     XYWH = "xywh"
@@ -213,7 +213,9 @@ def box_giou(a_xywh: Any, b_xywh: Any) -> np.ndarray:
     enclose = np.maximum(cw, 0.0) * np.maximum(ch, 0.0)
     with np.errstate(invalid="ignore", divide="ignore"):
         iou = np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
-        penalty = np.where(enclose > 0, (enclose - union) / np.where(enclose > 0, enclose, 1.0), 0.0)
+        penalty = np.where(
+            enclose > 0, (enclose - union) / np.where(enclose > 0, enclose, 1.0), 0.0
+        )
     giou = iou - penalty
     nan = np.isnan(a).any(axis=-1) | np.isnan(b).any(axis=-1)
     return np.where(nan, np.nan, giou)
@@ -259,7 +261,11 @@ def torch_box_giou(a_xyxy: torch.Tensor, b_xyxy: torch.Tensor, eps: float = 1e-7
 
     inter, union = _torch_terms(a_xyxy, b_xyxy)
     iou = inter / (union + eps)
-    cw = torch.maximum(a_xyxy[..., 2], b_xyxy[..., 2]) - torch.minimum(a_xyxy[..., 0], b_xyxy[..., 0])
-    ch = torch.maximum(a_xyxy[..., 3], b_xyxy[..., 3]) - torch.minimum(a_xyxy[..., 1], b_xyxy[..., 1])
+    cw = torch.maximum(a_xyxy[..., 2], b_xyxy[..., 2]) - torch.minimum(
+        a_xyxy[..., 0], b_xyxy[..., 0]
+    )
+    ch = torch.maximum(a_xyxy[..., 3], b_xyxy[..., 3]) - torch.minimum(
+        a_xyxy[..., 1], b_xyxy[..., 1]
+    )
     enclose = cw.clamp(min=0) * ch.clamp(min=0)
     return iou - (enclose - union) / (enclose + eps)

@@ -35,7 +35,9 @@ class PinholeCamera:
     def __post_init__(self) -> None:
         d = tuple(float(v) for v in self.dist)
         if len(d) > 5:
-            raise ValueError(f"camera: at most 5 distortion coefficients (k1,k2,p1,p2,k3), got {len(d)}")
+            raise ValueError(
+                f"camera: at most 5 distortion coefficients (k1,k2,p1,p2,k3), got {len(d)}"
+            )
         d = d + (0.0,) * (5 - len(d))
         object.__setattr__(self, "dist", d)
         for name in ("fx", "fy", "cx", "cy"):
@@ -44,7 +46,9 @@ class PinholeCamera:
                 raise ValueError(f"camera: {name} = {v} is not finite")
             object.__setattr__(self, name, v)
         if self.fx <= 0 or self.fy <= 0:
-            raise ValueError(f"camera: focal lengths must be positive, got fx={self.fx}, fy={self.fy}")
+            raise ValueError(
+                f"camera: focal lengths must be positive, got fx={self.fx}, fy={self.fy}"
+            )
         if int(self.width) <= 0 or int(self.height) <= 0:
             raise ValueError(f"camera: image size must be positive, got {self.width}x{self.height}")
         object.__setattr__(self, "width", int(self.width))
@@ -64,17 +68,19 @@ class PinholeCamera:
     ) -> PinholeCamera:
         """Square pixels, principal point at the image centre, given horizontal field of view."""
         fx = 0.5 * width / np.tan(np.deg2rad(hfov_deg) / 2)
-        return cls(fx, fx, (width - 1) / 2, (height - 1) / 2, width, height, tuple(dist) or (0.0,) * 5)
+        return cls(
+            fx, fx, (width - 1) / 2, (height - 1) / 2, width, height, tuple(dist) or (0.0,) * 5
+        )
 
     @classmethod
-    def from_K(cls, K: Any, width: int, height: int, dist: Any = ()) -> PinholeCamera:
+    def from_K(cls, K: Any, width: int, height: int, dist: Any = ()) -> PinholeCamera:  # noqa: N802
         K = np.asarray(K, dtype=np.float64)
         if K.shape != (3, 3):
             raise ValueError(f"camera: K must be 3x3, got shape {K.shape}")
         return cls(K[0, 0], K[1, 1], K[0, 2], K[1, 2], width, height, tuple(np.ravel(dist)))
 
     @property
-    def K(self) -> np.ndarray:
+    def K(self) -> np.ndarray:  # noqa: N802 (the intrinsic matrix is K everywhere)
         return np.array([[self.fx, 0, self.cx], [0, self.fy, self.cy], [0, 0, 1]], dtype=np.float64)
 
     @property
@@ -83,13 +89,20 @@ class PinholeCamera:
 
     def to_dict(self) -> dict[str, Any]:
         return {
-            "fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy,
-            "width": self.width, "height": self.height, "dist": list(self.dist),
+            "fx": self.fx,
+            "fy": self.fy,
+            "cx": self.cx,
+            "cy": self.cy,
+            "width": self.width,
+            "height": self.height,
+            "dist": list(self.dist),
         }
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> PinholeCamera:
-        return cls(d["fx"], d["fy"], d["cx"], d["cy"], d["width"], d["height"], tuple(d.get("dist", ())))
+        return cls(
+            d["fx"], d["fy"], d["cx"], d["cy"], d["width"], d["height"], tuple(d.get("dist", ()))
+        )
 
     # -- distortion on normalised coordinates --------------------------------------------------
     def distort_normalized(self, xn: np.ndarray, yn: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -104,7 +117,7 @@ class PinholeCamera:
     def undistort_normalized(
         self, xd: np.ndarray, yd: np.ndarray, iterations: int = 20
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Invert :meth:`distort_normalized` by fixed-point iteration (as ``cv2.undistortPoints``)."""
+        """Invert :meth:`distort_normalized` by fixed-point iteration (as cv2.undistortPoints)."""
         if not self.has_distortion:
             return xd, yd
         k1, k2, p1, p2, k3 = self.dist
@@ -154,16 +167,20 @@ class PinholeCamera:
         return np.stack([self.fx * x + self.cx, self.fy * y + self.cy], axis=1)
 
     def unproject(self, uv: Any, depth_m: Any) -> np.ndarray:
-        """Pixel coordinates ``(N, 2)`` and depths ``(N,)`` (metres, along z) → ``(N, 3)`` points."""
+        """Pixel coordinates ``(N, 2)`` and depths ``(N,)`` (metres, along z) → ``(N, 3)``."""
         uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
         z = np.asarray(depth_m, dtype=np.float64).reshape(-1)
         if z.shape[0] != uv.shape[0]:
             raise ValueError(f"unproject: {uv.shape[0]} pixels but {z.shape[0]} depths")
-        x, y = self.undistort_normalized((uv[:, 0] - self.cx) / self.fx, (uv[:, 1] - self.cy) / self.fy)
+        x, y = self.undistort_normalized(
+            (uv[:, 0] - self.cx) / self.fx, (uv[:, 1] - self.cy) / self.fy
+        )
         return np.stack([x * z, y * z, z], axis=1)
 
     def ray_directions(self) -> np.ndarray:
-        """Unit-z ray for every pixel centre, ``(H, W, 3)`` float64 (``z = 1``), distortion removed."""
-        u, v = np.meshgrid(np.arange(self.width, dtype=np.float64), np.arange(self.height, dtype=np.float64))
+        """Unit-z ray for every pixel centre, ``(H, W, 3)`` float64 (``z = 1``), undistorted."""
+        u, v = np.meshgrid(
+            np.arange(self.width, dtype=np.float64), np.arange(self.height, dtype=np.float64)
+        )
         x, y = self.undistort_normalized((u - self.cx) / self.fx, (v - self.cy) / self.fy)
         return np.stack([x, y, np.ones_like(x)], axis=-1)

@@ -135,7 +135,8 @@ class Sequence:
         gt = np.asarray(gt_xywh, dtype=np.float64).reshape(-1, 4)
         if gt.shape[0] != meta.n_frames:
             raise ValueError(
-                f"{path or meta.name}: ground truth has {gt.shape[0]} rows for {meta.n_frames} frames"
+                f"{path or meta.name}: ground truth has {gt.shape[0]} rows for "
+                f"{meta.n_frames} frames"
             )
         for m in loaders:
             if m not in MODALITIES:
@@ -162,7 +163,8 @@ class Sequence:
 
     def __repr__(self) -> str:
         return (
-            f"Sequence({self.name!r}, frames={len(self)}, size={self.meta.width}x{self.meta.height}, "
+            f"Sequence({self.name!r}, frames={len(self)}, "
+            f"size={self.meta.width}x{self.meta.height}, "
             f"modalities={self.modalities})"
         )
 
@@ -185,7 +187,7 @@ class Sequence:
     def t_ns(self, index: int) -> int:
         if self.meta.t_ns:
             return int(self.meta.t_ns[index])
-        return int(round(index * 1e9 / self.meta.fps))
+        return round(index * 1e9 / self.meta.fps)
 
     # -- frames ----------------------------------------------------------------------------------
     def _check_index(self, index: int) -> int:

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["RigidTransform", "rotation_error", "validate_rotation", "rot_x", "rot_y", "rot_z"]
+__all__ = ["RigidTransform", "rot_x", "rot_y", "rot_z", "rotation_error", "validate_rotation"]
 
 
 def rotation_error(R: np.ndarray) -> float:
@@ -39,7 +39,9 @@ def validate_rotation(R: Any, tol: float = 1e-6, what: str = "rotation") -> np.n
         )
     det = float(np.linalg.det(R))
     if det < 0:
-        raise ValueError(f"{what}: det(R) = {det:.6f}, a reflection, not a rotation (two axes swapped?)")
+        raise ValueError(
+            f"{what}: det(R) = {det:.6f}, a reflection, not a rotation (two axes swapped?)"
+        )
     return R
 
 
