@@ -193,8 +193,10 @@ class TrackConfig:
     Attributes:
         update_interval: frames between dynamic-template updates (STARK-ST: 200); 0 = never.
         update_threshold: minimum presence confidence for a template update (STARK-ST: 0.5).
-        lost_threshold: below this confidence the target counts as lost (box reported absent).
-        widen_factor: search factor multiplier per consecutive lost frame, re-detection aid.
+        lost_threshold: below this confidence the target counts as lost: the tracker keeps the
+            last box, reports the low confidence and (with ``widen_factor`` > 1) widens the search.
+        widen_factor: search factor multiplier per consecutive lost frame, re-detection aid
+            (1 = off; worth turning on only with a trained score head, else the score says little).
         max_search_factor: cap on the widened search factor.
         clip_margin_px: STARK ``clip_box`` margin keeping the state inside the image.
     """
