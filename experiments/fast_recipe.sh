@@ -5,17 +5,19 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 P1_EPOCHS=${1:-8}
-P2_EPOCHS=${2:-4}
+P2_EPOCHS=${2:-6}
 T=.venv/bin/tirdtrack
 RUNS=runs/recipe
 
 # Phase 1: STARK-T (thermal only). The train/val suites are simulated into cache/sim on first use.
 $T train configs/train/stark_t_fast.yaml --out "$RUNS" \
-    --set train.epochs="$P1_EPOCHS" --set train.val_every=4 --set train.checkpoint_every=1
+    --set train.epochs="$P1_EPOCHS" --set train.val_every=4 --set train.checkpoint_every=1 \
+    --set model.encoding.tir_mode=per_crop
 P1=$(ls -d "$RUNS"/stark_t_fast-* | tail -n 1)
 # Phase 2: TIR-D, both streams from the thermal model, backbone lr = 0.1 x base.
 $T train configs/train/tird_fast.yaml --out "$RUNS" --init "thermal:$P1/final.pt" \
-    --set train.epochs="$P2_EPOCHS" --set train.val_every="$P2_EPOCHS" --set train.checkpoint_every=1
+    --set train.epochs="$P2_EPOCHS" --set train.warmup_epochs=1 --set train.val_every="$P2_EPOCHS" \
+    --set train.checkpoint_every=1 --set train.num_threads=1 --set model.encoding.tir_mode=per_crop
 P2=$(ls -d "$RUNS"/tird_fast-* | tail -n 1)
 
 # Ship: safetensors + config JSON (src/tirdtrack/assets, used by `tirdtrack demo`).
