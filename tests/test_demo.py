@@ -26,10 +26,11 @@ def test_demo_end_to_end(tmp_path) -> None:
     assert (res.report_dir / "report.md").is_file()
     for label, folder in res.results.items():
         out = read_results(folder, res.sequence.name, 16)
-        assert np.all(np.isfinite(out.boxes_xywh)), label
+        b = out.boxes_xywh
+        assert np.all(np.isfinite(b)), label
         # boxes stay inside the 256x192 image
-        assert np.all(out.boxes_xywh[:, 0] >= 0) and np.all(out.boxes_xywh[:, 0] + out.boxes_xywh[:, 2] <= 256)
-        assert np.all(out.boxes_xywh[:, 1] >= 0) and np.all(out.boxes_xywh[:, 1] + out.boxes_xywh[:, 3] <= 192)
+        assert np.all(b[:, 0] >= 0) and np.all(b[:, 0] + b[:, 2] <= 256)
+        assert np.all(b[:, 1] >= 0) and np.all(b[:, 1] + b[:, 3] <= 192)
     assert "TIR-D" in res.table_markdown and "hotblob" in res.table_markdown
 
 
