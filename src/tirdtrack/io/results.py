@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from . import DatasetError
+from .sequence_folder import read_text_lines
 
 __all__ = [
     "SequenceResult",
@@ -139,21 +140,8 @@ def _validate_boxes(boxes: np.ndarray, where: str) -> None:
             raise DatasetError(f"{where}: line {r + 1} (frame {r}): box {box} {fault}")
 
 
-def _read_lines(path: Path) -> list[str]:
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise DatasetError(f"{path}: file not found") from None
-    except UnicodeDecodeError as exc:
-        raise DatasetError(f"{path}: not a text file ({exc.reason} at byte {exc.start})") from None
-    lines = text.splitlines()
-    while lines and not lines[-1].strip():
-        lines.pop()
-    return lines
-
-
 def _parse(path: Path, n_frames: int | None, width: int, empty: float | None) -> np.ndarray:
-    lines = _read_lines(path)
+    lines = read_text_lines(path)
     if n_frames is not None and len(lines) != n_frames:
         raise DatasetError(f"{path}: {len(lines)} lines for {n_frames} frames")
     out = np.empty((len(lines), width), dtype=np.float64)
@@ -237,7 +225,7 @@ def has_results(results_dir: str | Path, seq_name: str, n_frames: int) -> bool:
     path = result_paths(results_dir, seq_name)["boxes"]
     if not path.is_file():
         return False
-    return len(_read_lines(path)) == n_frames
+    return len(read_text_lines(path)) == n_frames
 
 
 def list_results(results_dir: str | Path) -> list[str]:

@@ -109,6 +109,24 @@ def _validate_boxes(gt: np.ndarray, where: str, first_line: int) -> None:
             )
 
 
+def read_text_lines(path: Path) -> list[str]:
+    """Lines of a UTF-8 text file (BOM dropped, trailing blank lines removed).
+
+    Raises:
+        DatasetError: the file is missing or not text; the message names it.
+    """
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise DatasetError(f"{path}: file not found") from None
+    except UnicodeDecodeError as exc:
+        raise DatasetError(f"{path}: not a text file ({exc.reason} at byte {exc.start})") from None
+    lines = text.splitlines()
+    while lines and not lines[-1].strip():
+        lines.pop()
+    return lines
+
+
 def read_groundtruth(
     path: str | Path, n_frames: int | None = None, strict: bool = True
 ) -> np.ndarray:
@@ -129,15 +147,7 @@ def read_groundtruth(
             or a line count other than ``n_frames``; the message names the file and line.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise DatasetError(f"{path}: file not found") from None
-    except UnicodeDecodeError as exc:
-        raise DatasetError(f"{path}: not a text file ({exc.reason} at byte {exc.start})") from None
-    lines = text.splitlines()
-    while lines and not lines[-1].strip():
-        lines.pop()
+    lines = read_text_lines(path)
     rows = np.empty((len(lines), 4), dtype=np.float64)
     for i, line in enumerate(lines):
         parts = [p for p in _SPLIT_RE.split(line.strip()) if p]
