@@ -1,28 +1,39 @@
 #!/usr/bin/env bash
-# Reproduce the shipped fast-family models and the numbers in docs/results.md (CPU; see the
-# epoch budget there). Every step is a plain tirdtrack command; seeds are fixed in the configs.
-#   bash experiments/fast_recipe.sh [P1_EPOCHS] [P2_EPOCHS]
+# Reproduce the shipped fast-family models and the numbers in docs/results.md (2-core CPU; the
+# schedule is in configs/train/base_fast.yaml, seeds in the configs). Plain tirdtrack commands.
+#   bash experiments/fast_recipe.sh            # everything, ~2.5 h on the 2-core CPU
+# Jobs marked "side by side" each run on one torch thread, so two of them fill the two cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-P1_EPOCHS=${1:-8}
-P2_EPOCHS=${2:-6}
 T=.venv/bin/tirdtrack
 RUNS=runs/recipe
+last() { ls -d "$RUNS/$1"-* | tail -n 1; }
 
-# Phase 1: STARK-T (thermal only). The train/val suites are simulated into cache/sim on first use.
-$T train configs/train/stark_t_fast.yaml --out "$RUNS" \
-    --set train.epochs="$P1_EPOCHS" --set train.val_every=4 --set train.checkpoint_every=1 \
-    --set model.encoding.tir_mode=per_crop
-P1=$(ls -d "$RUNS"/stark_t_fast-* | tail -n 1)
-# Phase 2: TIR-D, both streams from the thermal model, backbone lr = 0.1 x base.
-$T train configs/train/tird_fast.yaml --out "$RUNS" --init "thermal:$P1/final.pt" \
-    --set train.epochs="$P2_EPOCHS" --set train.warmup_epochs=1 --set train.val_every="$P2_EPOCHS" \
-    --set train.checkpoint_every=1 --set train.num_threads=1 --set model.encoding.tir_mode=per_crop
-P2=$(ls -d "$RUNS"/tird_fast-* | tail -n 1)
+# Phase 1: STARK-T (thermal only), 24 epochs x 2048 pairs. The train/val suites are simulated
+# into cache/sim on first use. Side by side: the RGB phase-1 model of the RGB-D baseline (lit RGB
+# suites in cache/sim/*_rgb, half budget: 12 epochs).
+$T train configs/train/stark_t_fast.yaml --out "$RUNS" --set train.num_threads=1 &
+$T train configs/train/rgb_fast.yaml --out "$RUNS" --set train.num_threads=1 \
+    --set train.epochs=12 --set train.val_every=12 &
+wait
+P1=$(last stark_t_fast)
+RGB=$(last rgb_fast)
+
+# Phase 2: TIR-D, both streams from the thermal model, backbone lr = 0.1 x base, 14 epochs.
+# Side by side: STARK-T continued for the same 14 epochs (equal budget for Table I).
+$T train configs/train/tird_fast.yaml --out "$RUNS" --init "thermal:$P1/final.pt" &
+$T train configs/train/stark_t_fast_equal.yaml --out "$RUNS" --init "ckpt:$P1/final.pt" &
+wait
+# Baselines: STARK-D (depth stream from the thermal model) and RGB-D (both streams from the RGB
+# model, trained on lit RGB-D; 7 epochs = half budget, like its phase 1).
+$T train configs/train/stark_d_fast.yaml --out "$RUNS" --init "thermal:$P1/final.pt" &
+$T train configs/train/rgbd_fast.yaml --out "$RUNS" --init "thermal:$RGB/final.pt" \
+    --set train.epochs=7 --set train.val_every=7 &
+wait
 
 # Ship: safetensors + config JSON (src/tirdtrack/assets, used by `tirdtrack demo`).
-$T model export "$P1/final.pt" src/tirdtrack/assets/stark_t_fast.safetensors
-$T model export "$P2/final.pt" src/tirdtrack/assets/tird_fast.safetensors
+$T model export "$(last tird_fast)/final.pt" src/tirdtrack/assets/tird_fast.safetensors
+$T model export "$(last stark_t_fast_equal)/final.pt" src/tirdtrack/assets/stark_t_fast.safetensors
 
 # Simulated test suite (seed 0; never used for training or selection) and the comparison.
 [ -f cache/sim/test/list.txt ] || $T simulate --suite test --seed 0 --sequences 18 --frames 250 \
@@ -30,10 +41,25 @@ $T model export "$P2/final.pt" src/tirdtrack/assets/tird_fast.safetensors
 R=results/fast
 $T track --model src/tirdtrack/assets/tird_fast.safetensors --dataset cache/sim/test --out $R/tird_fast
 $T track --model src/tirdtrack/assets/stark_t_fast.safetensors --dataset cache/sim/test --out $R/stark_t_fast
+$T track --model "$(last stark_d_fast)/final.pt" --dataset cache/sim/test --out $R/stark_d_fast
+$T track --model "$(last rgbd_fast)/final.pt" --opt rgb_source=tir --dataset cache/sim/test \
+    --out $R/rgbd_fast
 $T track --tracker hotblob --dataset cache/sim/test --out $R/hotblob
 $T track --tracker identity --dataset cache/sim/test --out $R/identity
-$T eval "TIR-D=$R/tird_fast" "STARK-T=$R/stark_t_fast" "HotBlob=$R/hotblob" \
-    "Identity=$R/identity" --dataset cache/sim/test --out $R/report
+$T eval "TIR-D=$R/tird_fast" "STARK-T=$R/stark_t_fast" "STARK-D=$R/stark_d_fast" \
+    "RGB-D (TIR as colour)=$R/rgbd_fast" "HotBlob=$R/hotblob" "Identity=$R/identity" \
+    --dataset cache/sim/test --out $R/report
+
+# Darkness experiment: the first 9 test sequences (every scenario once) rendered with RGB under
+# four lightings; RGB-D reads the visible image, TIR-D the thermal one.
+for L in lit dim dark backlit; do
+    D=cache/sim/test_$L
+    [ -f $D/list.txt ] || $T simulate --suite test --seed 0 --sequences 9 --frames 250 --rgb $L \
+        --out $D
+    $T track --model "$(last rgbd_fast)/final.pt" --dataset $D --out $R/dark/rgbd_$L
+    $T track --model src/tirdtrack/assets/tird_fast.safetensors --dataset $D --out $R/dark/tird_$L
+    $T eval "RGB-D=$R/dark/rgbd_$L" "TIR-D=$R/dark/tird_$L" --dataset $D --out $R/dark/report_$L
+done
 
 # Real thermal check: RGBT234 "diamond" (thermal frames only; no depth exists for it).
 D=../shared/data/rgbt234_diamond
@@ -41,4 +67,4 @@ $T track --model src/tirdtrack/assets/stark_t_fast.safetensors --dataset $D --ou
 $T track --tracker hotblob --dataset $D --out $R/rgbt_hotblob
 $T eval "STARK-T=$R/rgbt_stark_t" "HotBlob=$R/rgbt_hotblob" --dataset $D --out $R/rgbt_report
 
-python3 -c "import pathlib; [print(p) for p in pathlib.Path('$R').glob('*report/report.md')]"
+python3 -c "import pathlib; [print(p) for p in sorted(pathlib.Path('$R').rglob('report*/report.md'))]"

@@ -4,8 +4,13 @@
 # backbone lr = 0.1 x base, linear warm-up then cosine.
 _base_: [../models/tird_fast.yaml, base_fast.yaml]
 name: tird_fast
+data:
+  # 30 % of the samples as an 8-bit AGC camera would show them (read per crop), so the model
+  # also serves AGC thermal video; phase 1 stays radiometric
+  augment: {tir_agc_prob: 0.3}
 train:
-  epochs: 12
+  epochs: 14
   backbone_lr_mult: 0.1
   warmup_epochs: 2   # the fresh adapters and fusion layers need a gentle start (paper §IV-E)
-  val_every: 4
+  val_every: 7
+  num_threads: 1     # on 2 cores: one thread each for TIR-D and STARK-T's equal-budget run

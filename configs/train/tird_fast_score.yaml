@@ -3,6 +3,10 @@
 #   tirdtrack train configs/train/tird_fast_score.yaml --init ckpt:<phase-2 run>/final.pt
 _base_: [../models/tird_fast.yaml, base_fast.yaml]
 name: tird_fast_score
+model:
+  # the fast family's box stage has no score head (the heat-map peak is its confidence); this
+  # stage adds STARK-ST's MLP head on the decoder output and trains only it
+  head: {score_head: true}
 data:
   negative_prob: 0.5
 train:

@@ -121,8 +121,9 @@ def run_demo(
     seconds["eval"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    tracks = [VideoTrack(label, read_results(path, seq.name, len(seq)))
-              for label, path in results.items()]
+    tracks = [
+        VideoTrack(label, read_results(path, seq.name, len(seq))) for label, path in results.items()
+    ]
     video = write_video(out / f"{name}{video_suffix}", seq, tracks)
     seconds["video"] = time.perf_counter() - t0
     log.info("demo finished: %s", {k: round(v, 2) for k, v in seconds.items()})

@@ -53,6 +53,14 @@ def test_tir_per_crop_only_when_asked() -> None:
     np.testing.assert_array_equal(out[1, 0].numpy(), 0.0)  # flat crop → 0, not NaN
 
 
+def test_tir_per_crop_ignores_zero_padding() -> None:
+    # a crop that left the image: zero padding beside room-temperature counts must not set the
+    # minimum (else the image would land in [0.999, 1])
+    a = np.array([[0, 0, 29000], [0, 29500, 30000]], dtype=np.uint16)
+    out = encode_tir(a, RAW, "per_crop")[0, 0].numpy()
+    np.testing.assert_allclose(out, [[0.0, 0.0, 0.0], [0.0, 0.5, 1.0]])
+
+
 def test_depth_fixed_metric_encoding() -> None:
     d = np.array([[0.0, 0.5, 10.0, 5.25, 20.0, np.nan]], dtype=np.float32)
     out = encode_depth(d, 0.5, 10.0)
@@ -103,3 +111,35 @@ def test_depth_nearer_is_never_smaller_and_returns_stay_above_zero(values: list[
     out = encode_depth(d, 0.5, 10.0)[0, 0, 0].numpy()
     assert np.all(np.diff(out) <= 0)  # sorted near → far: encoded values never increase
     assert np.all(out >= 0.1 - 1e-7)  # a real return is always distinguishable from "none" (0)
+
+
+def test_tir_as_rgb8_hand_values() -> None:
+    from tirdtrack.core.modality import tir_as_rgb8
+
+    agc = np.array([[0, 128], [255, 7]], dtype=np.uint8)
+    out = tir_as_rgb8(agc)
+    assert out.shape == (2, 2, 3) and out.dtype == np.uint8
+    assert (out == agc[:, :, None]).all()  # 8-bit frames are only replicated
+    # 16-bit counts 0..100 in a ramp: the 0th..100th percentile window maps 40 → 102
+    ramp = np.arange(101, dtype=np.uint16).reshape(1, 101)
+    out = tir_as_rgb8(ramp, 0.0, 100.0)
+    assert out[0, 0, 0] == 0 and out[0, 100, 2] == 255 and out[0, 40, 1] == 102
+    # the default 1st..99th window saturates the tails
+    out = tir_as_rgb8(ramp)
+    assert out[0, 1, 0] == 0 and out[0, 99, 0] == 255
+    with pytest.raises(ValueError, match="thermal frame"):
+        tir_as_rgb8(np.zeros((2, 2, 3), dtype=np.uint16))
+
+
+def test_agc_frames_fall_back_to_the_configured_mode() -> None:
+    from tirdtrack.core.modality import InputEncoding, encode
+
+    agc = np.array([[10, 20], [30, 30]], dtype=np.uint8)
+    radiometric = InputEncoding(tir_mode="celsius", tir_min=0.0, tir_max=50.0)
+    with pytest.raises(ValueError, match="AGC"):
+        encode("tir", agc, radiometric, TirEncoding(8, "agc"))
+    both = InputEncoding(tir_mode="celsius", tir_min=0.0, tir_max=50.0, tir_agc_mode="per_crop")
+    out = encode("tir", agc, both, TirEncoding(8, "agc"))[0, 0].numpy()
+    np.testing.assert_allclose(out, [[0.0, 0.5], [1.0, 1.0]])
+    with pytest.raises(ValueError, match="tir_agc_mode"):
+        InputEncoding(tir_agc_mode="celsius")

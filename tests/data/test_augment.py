@@ -11,8 +11,12 @@ from tirdtrack.data import augment_depth, augment_rgb, augment_tir, flip_box_xyw
 def test_depth_augment_never_invents_returns() -> None:
     rng = np.random.default_rng(0)
     d = np.where(rng.random((40, 50)) < 0.3, rng.uniform(1, 9, (40, 50)), 0).astype(np.float32)
-    cfg = AugmentConfig(depth_beam_dropout_prob=1.0, depth_beam_dropout_frac=0.3,
-                        depth_range_noise_m=0.05, depth_missing_frac=0.2)
+    cfg = AugmentConfig(
+        depth_beam_dropout_prob=1.0,
+        depth_beam_dropout_frac=0.3,
+        depth_range_noise_m=0.05,
+        depth_missing_frac=0.2,
+    )
     out = augment_depth(d, cfg, np.random.default_rng(1))
     assert out.dtype == np.float32
     assert np.all(out[d == 0] == 0)  # no return stays no return
@@ -36,5 +40,6 @@ def test_tir_and_rgb_ranges_and_reproducibility() -> None:
 
 
 def test_flip_box() -> None:
-    np.testing.assert_allclose(flip_box_xywh_norm(np.array([0.1, 0.2, 0.3, 0.4])),
-                               [0.6, 0.2, 0.3, 0.4])
+    np.testing.assert_allclose(
+        flip_box_xywh_norm(np.array([0.1, 0.2, 0.3, 0.4])), [0.6, 0.2, 0.3, 0.4]
+    )

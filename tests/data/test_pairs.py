@@ -19,14 +19,16 @@ from tirdtrack.data import (
 )
 
 GEOM = CropGeometry(template_size=32, search_size=64, template_factor=2.0, search_factor=4.0)
-ENC = InputEncoding(tir_mode="range", tir_min=15000, tir_max=40000, depth_min_m=0.5,
-                    depth_max_m=10.0)
+ENC = InputEncoding(
+    tir_mode="range", tir_min=15000, tir_max=40000, depth_min_m=0.5, depth_max_m=10.0
+)
 
 
 def _dataset(samples: int = 16, **kw: object) -> PairDataset:
     seqs = synthetic_dataset(3, n_frames=30)
-    return build_pair_dataset(DataConfig(**kw), [seqs], [1.0], GEOM, ("tir", "depth"), ENC,
-                              samples=samples, seed=7)
+    return build_pair_dataset(
+        DataConfig(**kw), [seqs], [1.0], GEOM, ("tir", "depth"), ENC, samples=samples, seed=7
+    )
 
 
 def test_item_shapes_and_types() -> None:
@@ -53,8 +55,16 @@ def test_search_box_matches_rendered_target() -> None:
     # no augmentation; the warm ellipse's extent in the TIR crop must agree with the box target
     seqs = synthetic_dataset(2, n_frames=30)
     sampler = PairSampler([seqs])
-    ds = PairDataset(sampler, GEOM, ("tir", "depth"), ENC, 20, seed=3,
-                     search_jitter=JitterConfig(1.0, 0.1), augment=None)
+    ds = PairDataset(
+        sampler,
+        GEOM,
+        ("tir", "depth"),
+        ENC,
+        20,
+        seed=3,
+        search_jitter=JitterConfig(1.0, 0.1),
+        augment=None,
+    )
     for i in range(20):
         item = ds[i]
         tir = item["search"]["tir"][0].numpy()
@@ -75,12 +85,20 @@ def test_search_box_matches_rendered_target() -> None:
 
 def test_flip_mirrors_box_and_pixels() -> None:
     seqs = synthetic_dataset(1, n_frames=20)
-    base = dict(geometry=GEOM, modalities=("tir",), encoding=ENC, samples_per_epoch=8, seed=11,
-                search_jitter=JitterConfig(2.0, 0.2))
-    off = AugmentConfig(flip_prob=0.0, tir_gain=0, tir_offset=0, tir_noise_std=0,
-                        tir_blur_prob=0, tir_gamma=0)
-    on = AugmentConfig(flip_prob=1.0, tir_gain=0, tir_offset=0, tir_noise_std=0,
-                       tir_blur_prob=0, tir_gamma=0)
+    base = dict(
+        geometry=GEOM,
+        modalities=("tir",),
+        encoding=ENC,
+        samples_per_epoch=8,
+        seed=11,
+        search_jitter=JitterConfig(2.0, 0.2),
+    )
+    off = AugmentConfig(
+        flip_prob=0.0, tir_gain=0, tir_offset=0, tir_noise_std=0, tir_blur_prob=0, tir_gamma=0
+    )
+    on = AugmentConfig(
+        flip_prob=1.0, tir_gain=0, tir_offset=0, tir_noise_std=0, tir_blur_prob=0, tir_gamma=0
+    )
     a = PairDataset(PairSampler([seqs]), augment=off, **base)[0]  # type: ignore[arg-type]
     b = PairDataset(PairSampler([seqs]), augment=on, **base)[0]  # type: ignore[arg-type]
     torch.testing.assert_close(b["search"]["tir"], a["search"]["tir"].flip(-1))
@@ -128,3 +146,30 @@ def test_missing_modality_is_reported() -> None:
     seqs = synthetic_dataset(1, modalities=("tir",))
     with pytest.raises(ValueError, match="lacks modalities"):
         PairDataset(PairSampler([seqs]), GEOM, ("tir", "depth"), ENC, 4)
+
+
+def test_agc_share_encodes_whole_samples_per_crop() -> None:
+    # with tir_agc_prob = 1 every sample's thermal crops are stretched per crop (max 1 inside the
+    # image), as an 8-bit AGC camera's frames would be read; with 0 they stay radiometric
+    seqs = synthetic_dataset(2, n_frames=20)
+    enc = InputEncoding(tir_mode="range", tir_min=0, tir_max=65535, tir_agc_mode="per_crop")
+    off = AugmentConfig(
+        flip_prob=0.0,
+        tir_gain=0.0,
+        tir_offset=0.0,
+        tir_noise_std=0.0,
+        tir_blur_prob=0.0,
+        tir_gamma=0.0,
+    )
+
+    def tir_max(prob: float) -> float:
+        aug = AugmentConfig(**{**off.__dict__, "tir_agc_prob": prob})
+        ds = build_pair_dataset(
+            DataConfig(augment=aug), [seqs], [1.0], GEOM, ("tir",), enc, samples=4, seed=3
+        )
+        return max(
+            float(ds[i][part]["tir"].max()) for i in range(4) for part in ("template", "search")
+        )
+
+    assert tir_max(1.0) == pytest.approx(1.0)
+    assert tir_max(0.0) < 0.9  # raw counts over the full 16-bit window

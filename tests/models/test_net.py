@@ -22,8 +22,11 @@ def test_output_shapes_every_config(name: str) -> None:
         out = net(inputs(net, 32), inputs(net, 64))
     assert out["boxes"].shape == (2, 4)
     assert bool(torch.isfinite(out["boxes"]).all())
-    assert net.has_score_head == cfg.head.score_head == ("score_logits" in out)
-    if net.has_score_head:
+    # a confidence comes from the score head, or from the centre head's peak
+    assert net.has_score_head == cfg.head.score_head
+    assert ("score_logits" in out) == (net.has_score_head or net.has_center_head)
+    assert net.has_center_head == (cfg.head.type == "center") == ("center_logits" in out)
+    if "score_logits" in out:
         assert out["score_logits"].shape == (2,)
 
 

@@ -22,9 +22,13 @@ def _hashes(net: torch.nn.Module) -> dict[str, str]:
     return {k: _hash(v) for k, v in net.state_dict().items()}
 
 
+#: The STARK heads (corner + score), whose tensor names these tests check by hand.
+STARK_HEADS = ("model.head.type=corner", "model.head.score_head=true")
+
+
 def _stark_t(tmp_path: Path, *overrides: str) -> tuple[Path, dict[str, str]]:
     torch.manual_seed(11)
-    cfg = tiny_config("stark_t_fast", "model.transformer.enc_layers=3", *overrides)
+    cfg = tiny_config("stark_t_fast", "model.transformer.enc_layers=3", *STARK_HEADS, *overrides)
     src = build_model(cfg)
     return save_checkpoint(tmp_path / "stark_t.pth", src, cfg), _hashes(src)
 
@@ -32,7 +36,7 @@ def _stark_t(tmp_path: Path, *overrides: str) -> tuple[Path, dict[str, str]]:
 def test_thermal_transfer_into_both_streams(tmp_path: Path) -> None:
     path, src = _stark_t(tmp_path)
     torch.manual_seed(12)
-    net = build_model(tiny_config("tird_fast"))
+    net = build_model(tiny_config("tird_fast", *STARK_HEADS))
     before = _hashes(net)
     report = transfer_weights(net, path)
     after = _hashes(net)
@@ -64,7 +68,7 @@ def test_thermal_transfer_into_both_streams(tmp_path: Path) -> None:
 
 def test_parts_select_what_moves(tmp_path: Path) -> None:
     path, src = _stark_t(tmp_path)
-    net = build_model(tiny_config("tird_fast"))
+    net = build_model(tiny_config("tird_fast", *STARK_HEADS))
     before = _hashes(net)
     transfer_weights(net, path, parts=("backbone", "adapter"))
     after = _hashes(net)

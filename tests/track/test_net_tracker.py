@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from tirdtrack.config.model import (
+    HeadConfig,
     InputEncoding,
 )
 from tirdtrack.core.boxes import xywh_to_cxcywh
@@ -155,6 +156,14 @@ def test_registry_builds_net_from_exported_safetensors(tmp_path: Path) -> None:
     path = export_safetensors(tmp_path / "tiny.safetensors", build_model(cfg), cfg)
     tracker = build_tracker(TrackerSpec("net", path))
     assert isinstance(tracker, NetTracker) and tracker.modalities == ("tir", "depth")
+    assert tracker.lost_threshold == 0.3  # TrackConfig's default: the export carries none
+    # the thresholds chosen with the model travel in the export (JSON and metadata alike)
+    path = export_safetensors(
+        tmp_path / "tuned.safetensors", build_model(cfg), cfg, {"lost_threshold": 0.05}
+    )
+    assert build_tracker(TrackerSpec("net", path)).lost_threshold == 0.05
+    path.with_suffix(".json").unlink()
+    assert build_tracker(TrackerSpec("net", path)).lost_threshold == 0.05
 
 
 def test_registry_errors(tmp_path: Path) -> None:
@@ -184,3 +193,33 @@ def test_device_is_injected_and_cuda_matches_cpu() -> None:
         assert next(tracker.net.parameters()).device.type == torch.device(device).type
         boxes[device] = track_sequence(tracker, seq).boxes_xywh
     np.testing.assert_allclose(boxes["cuda:0"], boxes["cpu"], atol=0.5)
+
+
+def test_rgb_network_can_read_the_thermal_frame_as_its_colour_input() -> None:
+    # the paper's RGB-D baselines ran on TIR-D data with the thermal image as colour input
+    torch.manual_seed(0)
+    cfg = tiny_config(name="tiny_rgbd", modalities=("rgb", "depth"), num_templates=1)
+    net = build_model(cfg)
+    tracker = NetTracker(net, cfg.encoding, "cpu", lost_threshold=0.0, rgb_source="tir")
+    assert tracker.modalities == ("tir", "depth")
+    res = track_sequence(tracker, blob_sequence(5))  # the blob world has no RGB at all
+    assert np.all(np.isfinite(res.boxes_xywh))
+    with pytest.raises(ValueError, match="rgb_source"):
+        NetTracker(net, cfg.encoding, "cpu", rgb_source="depth")
+    with pytest.raises(ValueError, match="lacks"):
+        track_sequence(NetTracker(net, cfg.encoding, "cpu"), blob_sequence(3))
+
+
+def test_center_head_tracker_uses_a_hanning_window() -> None:
+    torch.manual_seed(0)
+    cfg = tiny_config(head=HeadConfig(channels=16, type="center"), num_templates=1)
+    net = build_model(cfg)
+    on = NetTracker(net, cfg.encoding, "cpu", lost_threshold=0.0)
+    off = NetTracker(net, cfg.encoding, "cpu", lost_threshold=0.0, window=False)
+    assert on._window is not None and off._window is None
+    side = cfg.search_size // 16
+    assert on._window.shape == (side, side) and float(on._window.min()) > 0
+    res = track_sequence(on, blob_sequence(5))
+    assert np.all(np.isfinite(res.boxes_xywh)) and np.all(
+        (res.confidence >= 0) & (res.confidence <= 1)
+    )

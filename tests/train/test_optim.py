@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -78,7 +79,7 @@ def test_zero_multiplier_freezes_backbone_and_score_stage(cfg) -> None:  # type:
     assert any(".backbone." in n for n in frozen)
     groups = param_groups(model, 1e-3, 0.0, 1e-4)
     assert {g["name"] for g in groups} == {"rest", "rest_no_decay"}
-    model = build_model(cfg.model)
+    model = build_model(replace(cfg.model, head=replace(cfg.model.head, score_head=True)))
     freeze_for_stage(model, "score", ("score_head",), ("backbone",), 0.1)
     groups = param_groups(model, 1e-3, 0.1, 1e-4)
     names = [n for g in groups for n in g["tensor_names"]]

@@ -209,5 +209,7 @@ def test_overfits_one_batch(tiny) -> None:  # type: ignore[no-untyped-def]
     first = trainer.step(batch)
     for _ in range(100):
         last = trainer.step(batch)
-    assert first["iou"] < 0.05 and last["iou"] > 0.1
+    # (the centre head reads its box at the heat map's maximum, so an untrained one already
+    # overlaps a little: the test asks for a clear gain, not a start from zero)
+    assert first["iou"] < 0.2 and last["iou"] > first["iou"] + 0.1
     assert last["total"] < 0.75 * first["total"]

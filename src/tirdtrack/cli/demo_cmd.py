@@ -27,8 +27,12 @@ def add_parser(
     p.add_argument("--scenario", default="crossing", help="simulator scenario (simulate --list)")
     p.add_argument("--seed", type=int, default=20261213, help="simulator seed")
     p.add_argument("--frames", type=int, default=150, help="frames at 25 fps (default 150)")
-    p.add_argument("--model", type=Path, default=None,
-                   help="checkpoint (.pt) or exported .safetensors (default: the shipped model)")
+    p.add_argument(
+        "--model",
+        type=Path,
+        default=None,
+        help="checkpoint (.pt) or exported .safetensors (default: the shipped model)",
+    )
     p.add_argument("--gif", action="store_true", help="write a GIF instead of an MP4")
     return p
 
@@ -39,7 +43,11 @@ def run(args: argparse.Namespace) -> int:
     if args.frames < 2:
         raise ValueError(f"--frames must be at least 2, got {args.frames}")
     res = run_demo(
-        args.out, scenario=args.scenario, seed=args.seed, n_frames=args.frames, model=args.model,
+        args.out,
+        scenario=args.scenario,
+        seed=args.seed,
+        n_frames=args.frames,
+        model=args.model,
         video_suffix=".gif" if args.gif else ".mp4",
     )
     print(f"sequence  {res.sequence}")

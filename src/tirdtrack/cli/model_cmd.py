@@ -100,6 +100,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"{args.official} → {args.out} ({cfg.name}, {len(net.state_dict())} tensors)")
         return 0
     net, cfg = load_checkpoint(args.checkpoint)
-    out = export_safetensors(args.out, net, cfg)
+    from tirdtrack.models.checkpoint import read_checkpoint
+
+    full = read_checkpoint(args.checkpoint).get("config")
+    track = full.get("track") if isinstance(full, dict) else None
+    out = export_safetensors(args.out, net, cfg, track if isinstance(track, dict) else None)
     print(f"{args.checkpoint} → {out} + {out.with_suffix('.json')}")
     return 0

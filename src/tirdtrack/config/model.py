@@ -42,6 +42,8 @@ BACKBONES = (
 #: How a 1-channel modality (TIR, depth) reaches a 3-channel backbone: the paper's adaptation layer
 #: (3×3 conv, ReLU, 1×1 conv) or plain channel replication (the ablation). RGB is always direct.
 INPUT_LAYERS = ("adapter", "replicate")
+#: Box heads: STARK's corner head (soft-argmax of two corner maps) or the dense centre head.
+HEAD_TYPES = ("corner", "center")
 #: How the query-weighted search maps of several modalities merge before the corner head.
 MERGES = ("sum", "concat", "gate")
 
@@ -73,16 +75,19 @@ class TransformerConfig:
 
 @dataclass(frozen=True)
 class HeadConfig:
-    """Corner head (+ optional STARK-ST score head).
+    """Box head (+ optional STARK-ST score head).
 
-    ``channels``: width of the first corner conv (then /2, /4, /8, → 1); ``corner_offset``: 0.0 for
-    STARK-S/ST (cell index × stride), 0.5 for cell centres; ``merge``: see ``MERGES``.
+    ``type``: ``corner`` (STARK) or ``center`` (dense centre/size/offset maps, see
+    ``tirdtrack.models.heads``); ``channels``: width of the first conv of each branch (then /2,
+    /4, /8); ``corner_offset``: 0.0 for STARK-S/ST (cell index × stride), 0.5 for cell centres;
+    ``merge``: see ``MERGES``.
     """
 
     channels: int = 256
     corner_offset: float = 0.0
     score_head: bool = False
     merge: str = "sum"
+    type: str = "corner"
 
 
 @dataclass(frozen=True)
@@ -124,6 +129,8 @@ class ModelConfig:
             raise ValueError(
                 f"model.backbone.name must be one of {BACKBONES}, got {self.backbone.name!r}"
             )
+        if self.head.type not in HEAD_TYPES:
+            raise ValueError(f"model.head.type must be one of {HEAD_TYPES}, got {self.head.type!r}")
         if self.head.merge not in MERGES:
             raise ValueError(f"model.head.merge must be one of {MERGES}, got {self.head.merge!r}")
         if self.transformer.d_model % self.transformer.nhead:

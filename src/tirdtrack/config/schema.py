@@ -92,6 +92,10 @@ class AugmentConfig:
     rgb_brightness: float = 0.2
     rgb_color: float = 0.1
     grayscale_prob: float = 0.05
+    #: probability that a sample's thermal crops (template and search alike) are encoded the way
+    #: the model reads 8-bit AGC video (``model.encoding.tir_agc_mode``) instead of radiometrically,
+    #: so one model serves radiometric and AGC cameras; 0 without a ``tir_agc_mode``
+    tir_agc_prob: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -199,6 +203,7 @@ class TrackConfig:
             (1 = off; worth turning on only with a trained score head, else the score says little).
         max_search_factor: cap on the widened search factor.
         clip_margin_px: STARK ``clip_box`` margin keeping the state inside the image.
+        window: centre-head models: Hanning-window motion prior on the heat map (OSTrack).
     """
 
     update_interval: int = 200
@@ -207,6 +212,7 @@ class TrackConfig:
     widen_factor: float = 1.0
     max_search_factor: float = 8.0
     clip_margin_px: float = 10.0
+    window: bool = True
 
 
 @dataclass(frozen=True)

@@ -30,6 +30,7 @@ __all__ = [
     "encode_rgb",
     "encode_tir",
     "input_channels",
+    "tir_as_rgb8",
 ]
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
@@ -50,6 +51,11 @@ class InputEncoding:
     (0 m) stays exactly 0.0 — next to "very far", which is where missing LiDAR returns usually are
     (sky, open doors, glass). With ``depth_valid_channel`` a second channel carries the 0/1
     validity mask.
+
+    ``tir_agc_mode``: how 8-bit AGC frames (no temperatures in them) are encoded by a model whose
+    ``tir_mode`` needs raw counts (``range``/``celsius``): ``""`` refuses them, ``"per_crop"``
+    stretches each crop. A model meant for both kinds of camera is trained with some samples in
+    that mode (``data.augment.tir_agc_prob``).
     """
 
     tir_mode: str = "range"
@@ -58,11 +64,17 @@ class InputEncoding:
     depth_min_m: float = 0.5
     depth_max_m: float = 10.0
     depth_valid_channel: bool = False
+    tir_agc_mode: str = ""
 
     def __post_init__(self) -> None:
         if self.tir_mode not in TIR_MODES:
             raise ValueError(
                 f"input encoding: tir_mode must be one of {TIR_MODES}, got {self.tir_mode!r}"
+            )
+        if self.tir_agc_mode not in ("", "per_crop", "agc"):
+            raise ValueError(
+                "input encoding: tir_agc_mode must be '', 'per_crop' or 'agc', got "
+                f"{self.tir_agc_mode!r}"
             )
         if not self.tir_max > self.tir_min:
             raise ValueError(
@@ -100,6 +112,7 @@ def encode_tir(
     mode: str = "range",
     value_min: float = 0.0,
     value_max: float = 65535.0,
+    agc_mode: str = "",
 ) -> torch.Tensor:
     """Thermal crop(s) → ``(B, 1, H, W)`` float32 in [0, 1].
 
@@ -108,6 +121,8 @@ def encode_tir(
         encoding: the sequence's ``TirEncoding`` (``None``: inferred from the dtype, uint8 = AGC).
         mode: one of ``TIR_MODES``.
         value_min, value_max: the fixed window (counts for ``range``, °C for ``celsius``).
+        agc_mode: the mode AGC frames fall back to when ``mode`` needs raw counts (``""``:
+            refuse them).
 
     Raises:
         ValueError: AGC frames with a counts/°C mode (their values are not counts), or ``celsius``
@@ -115,6 +130,8 @@ def encode_tir(
     """
     x = _batched_gray(np.asarray(crop), "encode_tir")
     is_agc = encoding.kind == "agc" if encoding is not None else x.dtype == np.uint8
+    if is_agc and agc_mode and mode in ("range", "celsius"):
+        mode = agc_mode
     if mode == "agc":
         if encoding is not None:
             full = float(encoding.max_value)
@@ -123,10 +140,18 @@ def encode_tir(
         out = x.astype(np.float32) / full
     elif mode == "per_crop":
         xf = x.astype(np.float32)
-        lo = xf.min(axis=(1, 2), keepdims=True)
-        hi = xf.max(axis=(1, 2), keepdims=True)
+        # Crops are zero-padded where they leave the image (core.crop). Padding must not take
+        # part in the stretch: with raw counts (~30000 for a room) a zero minimum would squeeze
+        # the whole image into the top few per cent. The window is taken over the pixels > 0
+        # (a radiometric frame never reads 0; an AGC frame's true zeros map to 0 either way)
+        # and padding stays 0.
+        valid = xf > 0
+        big = np.float32(np.finfo(np.float32).max)
+        lo = np.where(valid, xf, big).min(axis=(1, 2), keepdims=True)
+        hi = np.where(valid, xf, -big).max(axis=(1, 2), keepdims=True)
+        stretched = (xf - lo) / np.maximum(hi - lo, 1e-12)
         # A flat crop has no contrast to stretch; map it to 0 rather than divide by zero.
-        out = np.where(hi > lo, (xf - lo) / np.maximum(hi - lo, 1e-12), 0.0)
+        out = np.where(valid & (hi > lo), np.clip(stretched, 0.0, 1.0), 0.0)
     elif mode in ("range", "celsius"):
         if is_agc:
             raise ValueError(
@@ -163,6 +188,29 @@ def encode_depth(
     return torch.from_numpy(np.ascontiguousarray(np.stack(chans, axis=1)))
 
 
+def tir_as_rgb8(frame: np.ndarray, low_pct: float = 1.0, high_pct: float = 99.0) -> np.ndarray:
+    """A thermal frame as the 8-bit grey RGB image an RGB tracker would be shown: ``(H, W, 3)``.
+
+    8-bit (AGC) frames are replicated as they are; 16-bit counts or float frames are stretched
+    linearly between their ``low_pct`` and ``high_pct`` percentiles (a camera's histogram AGC in
+    its simplest form). Used to run an RGB(-D) tracker on TIR(-D) data, as the paper did with its
+    RGB-D baselines.
+    """
+    x = np.asarray(frame)
+    if x.ndim == 3 and x.shape[-1] == 1:
+        x = x[..., 0]
+    if x.ndim != 2:
+        raise ValueError(f"tir_as_rgb8: expected an (H, W) thermal frame, got shape {x.shape}")
+    if x.dtype == np.uint8:
+        grey = x
+    else:
+        xf = x.astype(np.float32)
+        lo, hi = np.percentile(xf, [low_pct, high_pct])
+        scale = 255.0 / max(float(hi - lo), 1e-6)
+        grey = np.clip((xf - lo) * scale, 0.0, 255.0).round().astype(np.uint8)
+    return np.repeat(grey[:, :, None], 3, axis=2)
+
+
 def encode_rgb(crop: np.ndarray) -> torch.Tensor:
     """RGB uint8 crop(s) ``(H, W, 3)`` or ``(B, H, W, 3)`` → ImageNet-normalised ``(B, 3, H, W)``.
 
@@ -187,7 +235,14 @@ def encode(
 ) -> torch.Tensor:
     """Encode one modality's crop(s) as the model config says; see the per-modality functions."""
     if modality == "tir":
-        return encode_tir(crop, tir_encoding, encoding.tir_mode, encoding.tir_min, encoding.tir_max)
+        return encode_tir(
+            crop,
+            tir_encoding,
+            encoding.tir_mode,
+            encoding.tir_min,
+            encoding.tir_max,
+            encoding.tir_agc_mode,
+        )
     if modality == "depth":
         return encode_depth(
             crop, encoding.depth_min_m, encoding.depth_max_m, encoding.depth_valid_channel

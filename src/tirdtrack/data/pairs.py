@@ -18,7 +18,7 @@ Encodings are the model's (``tirdtrack.core.modality``), never per-frame rescali
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -182,8 +182,14 @@ class PairDataset(Dataset):
         return _Crop(crop_modalities(images, params), mask, params)
 
     def _encode(
-        self, crop: _Crop, seq: Sequence, flip: bool, rng: np.random.Generator | None
+        self,
+        crop: _Crop,
+        seq: Sequence,
+        flip: bool,
+        rng: np.random.Generator | None,
+        encoding: InputEncoding | None = None,
     ) -> dict[str, torch.Tensor]:
+        encoding = encoding or self.encoding
         out: dict[str, torch.Tensor] = {}
         for m in self.modalities:
             img = crop.images[m]
@@ -194,7 +200,7 @@ class PairDataset(Dataset):
                     img = augment_depth(img, self.augment, rng)
                 elif m == "rgb":
                     img = augment_rgb(img, self.augment, rng)
-            x = encode(m, img, self.encoding, seq.meta.tir)[0]
+            x = encode(m, img, encoding, seq.meta.tir)[0]
             if m == "tir" and rng is not None and self.augment is not None:
                 x = torch.from_numpy(augment_tir(x[0].numpy(), self.augment, rng))[None]
             out[m] = x
@@ -239,8 +245,15 @@ class PairDataset(Dataset):
         if flip and spec.label > 0:
             box = flip_box_xywh_norm(box)
         aug_rng = rng if aug else None
-        enc_t = [self._encode(c, seq, flip, aug_rng) for c in templates]
-        enc_s = self._encode(search, sseq, flip, aug_rng)
+        encoding = self.encoding
+        agc_prob = self.augment.tir_agc_prob if self.augment is not None else 0.0
+        # drawn only when configured, so samples of runs without it stay as they were
+        use_agc = "tir" in self.modalities and bool(encoding.tir_agc_mode) and agc_prob > 0
+        if use_agc and rng.random() < agc_prob:
+            # the whole sample as an AGC camera would give it to the model
+            encoding = replace(encoding, tir_mode=encoding.tir_agc_mode)
+        enc_t = [self._encode(c, seq, flip, aug_rng, encoding) for c in templates]
+        enc_s = self._encode(search, sseq, flip, aug_rng, encoding)
 
         def mask_of(c: _Crop) -> torch.Tensor:
             m = c.mask[:, ::-1] if flip else c.mask

@@ -9,7 +9,7 @@ from tirdtrack.config.model import ModelConfig
 from tirdtrack.core.modality import input_channels
 
 from .backbone import build_backbone
-from .heads import CornerHead, ScoreHead, SearchMerge
+from .heads import CenterHead, CornerHead, ScoreHead, SearchMerge
 from .net import AdaptationLayer, ChannelReplicate, Stream, TrackerNet
 from .transformer import Transformer
 
@@ -52,7 +52,11 @@ def build_model(cfg: ModelConfig) -> TrackerNet:
             tcfg.dim_feedforward,
             tcfg.dropout,
         ),
-        box_head=CornerHead(tcfg.d_model, cfg.head.channels, cfg.head.corner_offset),
+        box_head=(
+            CenterHead(tcfg.d_model, cfg.head.channels)
+            if cfg.head.type == "center"
+            else CornerHead(tcfg.d_model, cfg.head.channels, cfg.head.corner_offset)
+        ),
         merge=SearchMerge(cfg.head.merge, tcfg.d_model, len(cfg.modalities)),
         score_head=ScoreHead(tcfg.d_model) if cfg.head.score_head else None,
         modality_embed=cfg.modality_embed,

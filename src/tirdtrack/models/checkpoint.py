@@ -43,6 +43,7 @@ __all__ = [
     "load_checkpoint",
     "load_safetensors",
     "read_checkpoint",
+    "safetensors_track_config",
     "save_checkpoint",
     "versions",
 ]
@@ -187,18 +188,27 @@ def load_checkpoint(path: str | Path) -> tuple[TrackerNet, ModelConfig]:
     return model.eval(), cfg
 
 
-def export_safetensors(path: str | Path, model: TrackerNet, cfg: ModelConfig) -> Path:
+def export_safetensors(
+    path: str | Path,
+    model: TrackerNet,
+    cfg: ModelConfig,
+    track_config: Mapping[str, Any] | None = None,
+) -> Path:
     """Write the weights to ``path`` (``.safetensors``) and the model config to ``<stem>.json``.
 
     The config JSON (and versions) is also stored in the safetensors metadata, so the file alone
-    is enough for ``load_safetensors``.
+    is enough for ``load_safetensors``. ``track_config`` (the training run's ``track`` section:
+    thresholds chosen with the model) travels along and is what ``safetensors_track_config``
+    returns.
     """
     path = Path(path)
-    meta = {
+    meta: dict[str, Any] = {
         "format": CHECKPOINT_FORMAT,
         "model_config": model_config_to_dict(cfg),
         "versions": versions(),
     }
+    if track_config is not None:
+        meta["track_config"] = dict(track_config)
     text = json.dumps(meta, indent=2, sort_keys=True)
     # safetensors stores dense, unshared buffers only.
     state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
@@ -210,6 +220,22 @@ def export_safetensors(path: str | Path, model: TrackerNet, cfg: ModelConfig) ->
         tmp.unlink(missing_ok=True)
     _atomic_write(path.with_suffix(".json"), lambda f: f.write(text.encode() + b"\n"))
     return path
+
+
+def safetensors_track_config(path: str | Path) -> dict[str, Any] | None:
+    """The ``track_config`` an export carries (``<stem>.json``, else the metadata), or None."""
+    path = Path(path)
+    side = path.with_suffix(".json")
+    try:
+        if side.is_file():
+            text = side.read_text()
+        else:
+            with safe_open(str(path), framework="pt") as f:
+                text = (f.metadata() or {}).get("tirdtrack", "{}")
+        found = json.loads(text).get("track_config")
+    except (SafetensorError, OSError, ValueError) as exc:
+        raise ValueError(f"{path}: cannot read its tirdtrack metadata: {exc}") from exc
+    return dict(found) if isinstance(found, Mapping) else None
 
 
 def load_safetensors(path: str | Path) -> tuple[TrackerNet, ModelConfig]:

@@ -4,6 +4,12 @@ Corner head (stark.md §1.6): two independent branches (top-left, bottom-right) 
 Conv3×3 + BatchNorm2d + ReLU blocks (channels c, c/2, c/4, c/8) and a 1×1 conv to one score map,
 then soft-argmax. STARK-S/ST put corners at ``cell index × stride`` (no half-cell offset, range
 0…0.95 of the crop); ``offset=0.5`` gives cell centres instead.
+
+Centre head (the fast family's default, docs/models.md): three branches of the same conv stack
+give a target-centre heat map (1 channel, logits), the box size (2, sigmoid, crop-normalised) and
+the sub-cell centre offset (2, sigmoid) on the search grid, as CenterNet / OSTrack do. Every cell is
+supervised (focal loss on a Gaussian around the true centre), which is why it learns from far fewer
+samples than the corner head's two soft-argmax points; its peak is also a presence confidence.
 """
 
 from __future__ import annotations
@@ -13,7 +19,7 @@ import itertools
 import torch
 from torch import nn
 
-__all__ = ["CornerHead", "ScoreHead", "SearchMerge"]
+__all__ = ["CenterHead", "CornerHead", "ScoreHead", "SearchMerge", "decode_center"]
 
 
 def _conv_bn_relu(cin: int, cout: int) -> nn.Sequential:
@@ -60,6 +66,62 @@ class CornerHead(nn.Module):
             * 16
         )
         return corners / scale
+
+
+def decode_center(
+    logits: torch.Tensor,
+    size: torch.Tensor,
+    offset: torch.Tensor,
+    window: torch.Tensor | None = None,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Centre-head maps → ``(boxes_xyxy (B, 4), peak_logit (B,))`` at the heat map's maximum.
+
+    Args:
+        logits: ``(B, H, W)`` centre logits.
+        size: ``(B, 2, H, W)`` width, height in [0, 1] of the crop.
+        offset: ``(B, 2, H, W)`` sub-cell x, y offset in [0, 1] of a cell.
+        window: optional ``(H, W)`` weights multiplied onto the sigmoid map before the maximum
+            is taken (a tracker's Hanning-window motion prior); the returned logit is the
+            unweighted one at the chosen cell.
+    """
+    batch, height, width = logits.shape
+    flat = logits.reshape(batch, -1)
+    pick = flat if window is None else torch.sigmoid(flat) * window.reshape(1, -1)
+    idx = pick.argmax(dim=1)
+    row = torch.div(idx, width, rounding_mode="floor")
+    col = idx - row * width
+    ar = torch.arange(batch, device=logits.device)
+    off = offset[ar, :, row, col]
+    wh = size[ar, :, row, col]
+    cx = (col.to(off.dtype) + off[:, 0]) / width
+    cy = (row.to(off.dtype) + off[:, 1]) / height
+    xyxy = torch.stack(
+        (cx - wh[:, 0] / 2, cy - wh[:, 1] / 2, cx + wh[:, 0] / 2, cy + wh[:, 1] / 2), dim=1
+    )
+    return xyxy, flat[ar, idx]
+
+
+class CenterHead(nn.Module):
+    """``(B, D, H, W)`` → centre logits ``(B, H, W)``, size and offset maps ``(B, 2, H, W)``."""
+
+    def __init__(self, in_channels: int = 256, channels: int = 256) -> None:
+        super().__init__()
+        widths = [in_channels, channels, channels // 2, channels // 4, channels // 8]
+        for branch, out in (("ctr", 1), ("size", 2), ("offset", 2)):
+            layers: list[nn.Module] = [_conv_bn_relu(widths[i], widths[i + 1]) for i in range(4)]
+            layers.append(nn.Conv2d(widths[4], out, 1))
+            setattr(self, branch, nn.Sequential(*layers))
+        # CenterNet's prior: start the heat map near sigmoid = 0.01 so the focal loss of the many
+        # background cells does not swamp the first steps.
+        final = self.ctr[-1]
+        assert isinstance(final, nn.Conv2d) and final.bias is not None
+        nn.init.constant_(final.bias, -4.6)
+
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        logits = self.ctr(x)[:, 0]
+        size = torch.sigmoid(self.size(x))
+        offset = torch.sigmoid(self.offset(x))
+        return logits, size, offset
 
 
 class ScoreHead(nn.Module):

@@ -7,7 +7,8 @@ Tokens of all templates and modalities come first, the search tokens last, e.g.
 modality embedding (both added to queries/keys in every layer, as DETR treats positions). The
 encoder (the paper's fusion encoder, N_fus layers) and a single-query decoder follow; each
 modality's search tokens are weighted by their dot product with the decoder output (STARK's
-``forward_box_head``), merged, and fed to the corner head; the optional score head reads the decoder
+``forward_box_head``), merged, and fed to the box head (STARK's corner head or the dense centre
+head of ``heads.py``); the optional score head reads the decoder
 output. Official STARK-S50/ST50 is this class with one RGB stream (``official.py`` maps names).
 
 Inputs are ``dict[modality, Tensor]`` of ``(B, C, H, W)`` float32 encoded by
@@ -26,7 +27,7 @@ from torch import nn
 from tirdtrack.core.modality import IMAGENET_MEAN, IMAGENET_STD
 
 from .backbone import Backbone
-from .heads import CornerHead, ScoreHead, SearchMerge
+from .heads import CenterHead, CornerHead, ScoreHead, SearchMerge, decode_center
 from .position import sine_position_encoding
 from .transformer import Transformer
 
@@ -99,7 +100,7 @@ class TrackerNet(nn.Module):
         streams: dict[str, Stream],
         in_channels: dict[str, int],
         transformer: Transformer,
-        box_head: CornerHead,
+        box_head: CornerHead | CenterHead,
         merge: SearchMerge,
         score_head: ScoreHead | None = None,
         modality_embed: bool = True,
@@ -133,6 +134,10 @@ class TrackerNet(nn.Module):
     @property
     def has_score_head(self) -> bool:
         return self.score_head is not None
+
+    @property
+    def has_center_head(self) -> bool:
+        return isinstance(self.box_head, CenterHead)
 
     def _check(self, images: dict[str, torch.Tensor], size: int, what: str) -> None:
         missing = [m for m in self.modalities if m not in images]
@@ -235,6 +240,7 @@ class TrackerNet(nn.Module):
         cache: TemplateCache,
         search: dict[str, torch.Tensor],
         search_mask: torch.Tensor | None = None,
+        window: torch.Tensor | None = None,
     ) -> dict[str, torch.Tensor]:
         """Track one search crop against cached templates.
 
@@ -242,10 +248,15 @@ class TrackerNet(nn.Module):
             cache: from ``encode_template``.
             search: per modality ``(B, C, Hs, Ws)`` float32 encoded crops.
             search_mask: ``(B, Hs, Ws)`` bool, True = padded pixel, or ``None`` (no padding).
+            window: centre head only: ``(Hs/16, Ws/16)`` weights on the heat map before its
+                maximum is taken (the tracker's motion prior); ignored by the corner head.
 
         Returns:
             ``boxes`` ``(B, 4)`` cx, cy, w, h normalised to the search crop; ``boxes_xyxy``
-            ``(B, 4)``; ``score_logits`` ``(B,)`` when the model has a score head.
+            ``(B, 4)``; ``score_logits`` ``(B,)`` when the model has a score head, else, with
+            the centre head, the heat map's peak logit. The centre head adds its maps
+            ``center_logits`` ``(B, H, W)``, ``size_map`` and ``offset_map`` ``(B, 2, H, W)``
+            for the loss.
         """
         self._check(search, self.search_size, "search")
         x_tok, x_pos, x_mask = self._tokens(search, search_mask)
@@ -278,7 +289,16 @@ class TrackerNet(nn.Module):
             att = part @ query.unsqueeze(-1)
             opt = (part * att).transpose(1, 2)
             maps.append(opt.reshape(opt.shape[0], self.d_model, side, side))
-        xyxy = self.box_head(self.merge(maps))
+        merged = self.merge(maps)
+        extra: dict[str, torch.Tensor] = {}
+        if isinstance(self.box_head, CenterHead):
+            logits, size, offset = self.box_head(merged)
+            xyxy, peak = decode_center(logits, size, offset, window)
+            extra = {"center_logits": logits, "size_map": size, "offset_map": offset}
+            if self.score_head is None:
+                extra["score_logits"] = peak
+        else:
+            xyxy = self.box_head(merged)
         cxcywh = torch.stack(
             (
                 (xyxy[:, 0] + xyxy[:, 2]) / 2,
@@ -288,7 +308,7 @@ class TrackerNet(nn.Module):
             ),
             dim=1,
         )
-        out = {"boxes": cxcywh, "boxes_xyxy": xyxy}
+        out = {"boxes": cxcywh, "boxes_xyxy": xyxy, **extra}
         if self.score_head is not None:
             out["score_logits"] = self.score_head(query)
         return out

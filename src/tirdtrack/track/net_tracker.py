@@ -28,7 +28,7 @@ from tirdtrack.core.crop import (
     crop_modalities,
     crop_params,
 )
-from tirdtrack.core.modality import InputEncoding, encode
+from tirdtrack.core.modality import InputEncoding, encode, tir_as_rgb8
 from tirdtrack.core.sequence import Frame
 
 from .base import Tracker
@@ -52,6 +52,12 @@ class NetTracker(Tracker):
         widen_factor: search-factor multiplier per consecutive lost frame (1 = no widening).
         max_search_factor: cap on the widened search factor.
         clip_margin_px: STARK ``clip_box`` margin.
+        window: centre-head networks only: weight the heat map with a Hanning window before
+            its maximum is taken (OSTrack's motion prior: of two equal peaks, the one nearer the
+            previous position wins). The reported score stays the unweighted peak.
+        rgb_source: where an RGB stream's image comes from: ``"rgb"`` (the frame's visible
+            image) or ``"tir"`` (the thermal frame as 8-bit grey in all three channels, as the
+            paper ran its RGB-D baselines on TIR-D data; ``core.modality.tir_as_rgb8``).
     """
 
     name = "net"
@@ -67,18 +73,28 @@ class NetTracker(Tracker):
         widen_factor: float = 1.0,
         max_search_factor: float = 8.0,
         clip_margin_px: float = 10.0,
+        window: bool = True,
+        rgb_source: str = "rgb",
     ) -> None:
         super().__init__()
         self.device = torch.device(device)
         self.net = net.to(self.device).eval()
         self.encoding = encoding
-        self.modalities = tuple(net.modalities)
+        if rgb_source not in ("rgb", "tir"):
+            raise ValueError(f"net tracker: rgb_source must be 'rgb' or 'tir', got {rgb_source!r}")
+        #: network modality → the frame modality its image is read from
+        self._sources = {m: rgb_source if m == "rgb" else m for m in net.modalities}
+        self.modalities = tuple(dict.fromkeys(self._sources.values()))
         self.update_interval = int(update_interval)
         self.update_threshold = float(update_threshold)
         self.lost_threshold = float(lost_threshold)
         self.widen_factor = float(widen_factor)
         self.max_search_factor = float(max(max_search_factor, net.search_factor))
         self.clip_margin_px = float(clip_margin_px)
+        side = int(net.search_size) // 16
+        hann = torch.hann_window(side + 2, periodic=False, dtype=torch.float32)[1:-1]
+        use_window = window and bool(getattr(net, "has_center_head", False))
+        self._window = (hann[:, None] * hann[None, :]).to(self.device) if use_window else None
         self._state = np.zeros(4)
         self._cache: Any = None
         self._frame_id = 0
@@ -89,18 +105,20 @@ class NetTracker(Tracker):
     def _inputs(
         self, frame: Frame, params: CropParams
     ) -> tuple[dict[str, torch.Tensor], torch.Tensor | None]:
-        images = {m: frame.get(m) for m in self.modalities}
-        missing = [m for m, v in images.items() if v is None]
+        frames = {m: frame.get(m) for m in self.modalities}
+        missing = [m for m, v in frames.items() if v is None]
         if missing:
             raise ValueError(
                 f"net tracker: frame {frame.index} lacks {missing}; the model needs "
                 f"{list(self.modalities)}"
             )
+        images = {
+            m: tir_as_rgb8(frames[src]) if m == "rgb" and src == "tir" else frames[src]
+            for m, src in self._sources.items()
+        }
         crops = crop_modalities(images, params)
         tir_enc = self.meta.tir if self.meta is not None else None
-        tensors = {
-            m: encode(m, crops[m], self.encoding, tir_enc).to(self.device) for m in self.modalities
-        }
+        tensors = {m: encode(m, crops[m], self.encoding, tir_enc).to(self.device) for m in images}
         width, height = self.image_size
         left, top, right, bottom = params.padding(width, height)
         mask = None
@@ -132,7 +150,10 @@ class NetTracker(Tracker):
         params = crop_params(self._state, self.search_factor, self.net.search_size)
         search, mask = self._inputs(frame, params)
         t0 = time.perf_counter()
-        out = self.net.forward_search(self._cache, search, mask)
+        if self._window is not None:
+            out = self.net.forward_search(self._cache, search, mask, window=self._window)
+        else:
+            out = self.net.forward_search(self._cache, search, mask)
         box_norm = out["boxes"][0].detach().float().cpu().numpy()
         logits = out.get("score_logits")
         score = 1.0 if logits is None else float(torch.sigmoid(logits.reshape(-1)[0]).cpu())

@@ -37,6 +37,7 @@ def track_options(track_cfg: Any) -> dict[str, Any]:
         "widen_factor",
         "max_search_factor",
         "clip_margin_px",
+        "window",
     )
     return {k: getattr(track_cfg, k) for k in keys}
 
@@ -68,8 +69,13 @@ def _net(spec: TrackerSpec) -> Tracker:
     # tracker settings: TrackConfig defaults < the checkpoint's resolved experiment config (its
     # ``track`` section, when training saved one) < the spec's options (--config, --opt)
     track_cfg = TrackConfig()
-    if path.suffix == ".safetensors":  # an exported model: weights and model config only
+    if path.suffix == ".safetensors":  # an exported model: weights, model and track config
+        from tirdtrack.models.checkpoint import safetensors_track_config
+
         net, cfg = load_safetensors(path)
+        saved = safetensors_track_config(path)
+        if saved is not None:
+            track_cfg = config_from_dict(TrackConfig, saved, f"{path} (track config)")
     else:
         full = read_checkpoint(path).get("config")
         if isinstance(full, Mapping) and isinstance(full.get("track"), Mapping):

@@ -450,6 +450,7 @@ class Trainer:
             widen_factor=tc.widen_factor,
             max_search_factor=tc.max_search_factor,
             clip_margin_px=tc.clip_margin_px,
+            window=tc.window,
         )
         total, count, hits = 0.0, 0.0, 0.0
         for seq in seqs[self.dist.rank :: self.dist.world_size]:
