@@ -9,7 +9,7 @@ T=.venv/bin/tirdtrack
 RUNS=runs/recipe
 last() { ls -d "$RUNS/$1"-* | tail -n 1; }
 
-# Phase 1: STARK-T (thermal only), 24 epochs x 2048 pairs. The train/val suites are simulated
+# Phase 1: STARK-T (thermal only), 18 epochs x 2048 pairs. The train/val suites are simulated
 # into cache/sim on first use. Side by side: the RGB phase-1 model of the RGB-D baseline (lit RGB
 # suites in cache/sim/*_rgb, half budget: 12 epochs).
 $T train configs/train/stark_t_fast.yaml --out "$RUNS" --set train.num_threads=1 &
@@ -19,14 +19,15 @@ wait
 P1=$(last stark_t_fast)
 RGB=$(last rgb_fast)
 
-# Phase 2: TIR-D, both streams from the thermal model, backbone lr = 0.1 x base, 14 epochs.
-# Side by side: STARK-T continued for the same 14 epochs (equal budget for Table I).
+# Phase 2: TIR-D, both streams from the thermal model, backbone lr = 0.1 x base, 12 epochs.
+# Side by side: STARK-T continued for the same 12 epochs (equal budget for Table I).
 $T train configs/train/tird_fast.yaml --out "$RUNS" --init "thermal:$P1/final.pt" &
 $T train configs/train/stark_t_fast_equal.yaml --out "$RUNS" --init "ckpt:$P1/final.pt" &
 wait
-# Baselines: STARK-D (depth stream from the thermal model) and RGB-D (both streams from the RGB
-# model, trained on lit RGB-D; 7 epochs = half budget, like its phase 1).
-$T train configs/train/stark_d_fast.yaml --out "$RUNS" --init "thermal:$P1/final.pt" &
+# Baselines: STARK-D (depth stream from the thermal model; 6 epochs, half budget) and RGB-D (both
+# streams from the RGB model, trained on lit RGB-D; 7 epochs, about half budget like its phase 1).
+$T train configs/train/stark_d_fast.yaml --out "$RUNS" --init "thermal:$P1/final.pt" \
+    --set train.epochs=6 --set train.val_every=6 &
 $T train configs/train/rgbd_fast.yaml --out "$RUNS" --init "thermal:$RGB/final.pt" \
     --set train.epochs=7 --set train.val_every=7 &
 wait

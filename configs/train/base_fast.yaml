@@ -1,8 +1,8 @@
 # Shared training settings of the CPU "fast" family (MobileNetV3-small streams, 64/160 crops,
-# centre head), sized for the 2-hour, 2-core CPU budget of issue 6: phase 1 (24 epochs of 2048
-# at ~30 samples/s on two threads) ~30 min, then phase 2 (14 epochs at ~12 samples/s on one
-# thread, beside STARK-T's equal-budget continuation on the other) ~45 min, plus tracker
-# validations on 9 val sequences (docs/training.md). Stage files combine this with a model from
+# centre head), sized for the 2-hour, 2-core CPU budget of issue 6: phase 1 (18 epochs of 2048
+# at ~23 samples/s on one thread, beside another job) ~30 min, then phase 2 (12 epochs at
+# ~8-12 samples/s on one thread, beside STARK-T's equal-budget continuation) ~45 min, plus
+# tracker validations on 9 val sequences (docs/training.md, docs/results.md). Stage files combine this with a model from
 # configs/models/ and state only what differs. lr 1e-3 (not STARK's 1e-4): the trunks start from
 # scratch, and in a 300-step probe lr 1e-3 reached val-pair IoU 0.54 against 0.50 at 4e-4.
 data:
@@ -17,7 +17,7 @@ data:
   # background, which teaches the peak to fall when the target is gone
   negative_prob: 0.1
 train:
-  epochs: 24
+  epochs: 18
   samples_per_epoch: 2048
   batch_size: 16
   lr: 1.0e-3
@@ -26,7 +26,7 @@ train:
   min_lr_ratio: 0.01
   checkpoint_every: 2
   keep_last: 2
-  val_every: 8
+  val_every: 6
   val_samples: 512
   val_ao_sequences: 9   # the first 9 of a suite hold every scenario once
 track:

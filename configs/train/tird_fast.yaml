@@ -9,8 +9,8 @@ data:
   # also serves AGC thermal video; phase 1 stays radiometric
   augment: {tir_agc_prob: 0.3}
 train:
-  epochs: 14
+  epochs: 12
   backbone_lr_mult: 0.1
   warmup_epochs: 2   # the fresh adapters and fusion layers need a gentle start (paper §IV-E)
-  val_every: 7
+  val_every: 6
   num_threads: 1     # on 2 cores: one thread each for TIR-D and STARK-T's equal-budget run

@@ -50,7 +50,12 @@ def plot_learning_curves(
     for run, name in zip(run_dirs, names, strict=True):
         rows = read_metrics(run)
         ep = [offset + r["epoch"] for r in rows]
-        for key, style in (("train/total", "-"), ("train/giou", "--"), ("train/score", ":")):
+        for key, style in (
+            ("train/total", "-"),
+            ("train/giou", "--"),
+            ("train/focal", "-."),
+            ("train/score", ":"),
+        ):
             ys = [r.get(key, math.nan) for r in rows]
             if any(math.isfinite(y) for y in ys):
                 ax_loss.plot(ep, ys, style, label=f"{name} {key.split('/')[1]}")
