@@ -11,7 +11,7 @@ last() { ls -d "$RUNS/$1"-* | tail -n 1; }
 
 # Phase 1: STARK-T (thermal only), 18 epochs x 2048 pairs. The train/val suites are simulated
 # into cache/sim on first use. Side by side: the RGB phase-1 model of the RGB-D baseline (lit RGB
-# suites in cache/sim/*_rgb, half budget: 12 epochs).
+# suites in cache/sim/*_rgb; 12 epochs, two thirds of phase 1).
 $T train configs/train/stark_t_fast.yaml --out "$RUNS" --set train.num_threads=1 &
 $T train configs/train/rgb_fast.yaml --out "$RUNS" --set train.num_threads=1 \
     --set train.epochs=12 --set train.val_every=12 &
@@ -24,8 +24,9 @@ RGB=$(last rgb_fast)
 $T train configs/train/tird_fast.yaml --out "$RUNS" --init "thermal:$P1/final.pt" &
 $T train configs/train/stark_t_fast_equal.yaml --out "$RUNS" --init "ckpt:$P1/final.pt" &
 wait
-# Baselines: STARK-D (depth stream from the thermal model; 6 epochs, half budget) and RGB-D (both
-# streams from the RGB model, trained on lit RGB-D; 7 epochs, about half budget like its phase 1).
+# Baselines, with less budget than TIR-D / STARK-T (30 epochs): STARK-D (depth stream from the
+# thermal model; 18 + 6 = 24 epochs) and RGB-D (both streams from the RGB model, trained on lit
+# RGB-D; 12 + 7 = 19 epochs).
 $T train configs/train/stark_d_fast.yaml --out "$RUNS" --init "thermal:$P1/final.pt" \
     --set train.epochs=6 --set train.val_every=6 &
 $T train configs/train/rgbd_fast.yaml --out "$RUNS" --init "thermal:$RGB/final.pt" \
