@@ -70,3 +70,14 @@ $T track --tracker hotblob --dataset $D --out $R/rgbt_hotblob
 $T eval "STARK-T=$R/rgbt_stark_t" "HotBlob=$R/rgbt_hotblob" --dataset $D --out $R/rgbt_report
 
 python3 -c "import pathlib; [print(p) for p in sorted(pathlib.Path('$R').rglob('report*/report.md'))]"
+
+# Ablations (docs/results.md): RGB transfer and frozen trunks (k = 0), each a full phase 2.
+$T train configs/train/tird_rgb_transfer_fast.yaml --out "$RUNS" --init "thermal:$RGB/final.pt" \
+    --set train.val_every=12 &
+$T train configs/train/tird_fast.yaml --out "$RUNS" --init "thermal:$P1/final.pt" \
+    --set train.backbone_lr_mult=0.0 --set train.val_every=12 --set name=tird_fast_k0 &
+wait
+$T track --model "$(last tird_rgb_transfer_fast)/final.pt" --dataset cache/sim/test --out $R/tird_rgb_transfer
+$T track --model "$(last tird_fast_k0)/final.pt" --dataset cache/sim/test --out $R/tird_k0
+$T eval "TIR-D thermal k0.1=$R/tird_fast" "TIR-D RGB transfer=$R/tird_rgb_transfer" \
+    "TIR-D thermal k0=$R/tird_k0" "STARK-T=$R/stark_t_fast" --dataset cache/sim/test --out $R/report_abl
