@@ -19,7 +19,7 @@ import itertools
 import torch
 from torch import nn
 
-__all__ = ["CenterHead", "CornerHead", "ScoreHead", "SearchMerge", "decode_center"]
+__all__ = ["CenterHead", "CornerHead", "ScoreHead", "SearchMerge", "box_at_cells", "decode_center"]
 
 
 def _conv_bn_relu(cin: int, cout: int) -> nn.Sequential:
@@ -68,6 +68,26 @@ class CornerHead(nn.Module):
         return corners / scale
 
 
+def box_at_cells(
+    size: torch.Tensor, offset: torch.Tensor, row: torch.Tensor, col: torch.Tensor
+) -> torch.Tensor:
+    """The crop-normalised ``(N, 4)`` xyxy box each centre-head sample ``i`` puts at its cell
+    ``(row[i], col[i])``: centre ``((col + offset_x) / W, (row + offset_y) / H)``, size read there.
+
+    ``size`` and ``offset`` are ``(N, 2, H, W)``; the tracker reads at the heat map's maximum, the
+    loss at the true centre cell.
+    """
+    height, width = size.shape[-2:]
+    ar = torch.arange(size.shape[0], device=size.device)
+    wh = size[ar, :, row, col]
+    off = offset[ar, :, row, col]
+    cx = (col.to(off.dtype) + off[:, 0]) / width
+    cy = (row.to(off.dtype) + off[:, 1]) / height
+    return torch.stack(
+        (cx - wh[:, 0] / 2, cy - wh[:, 1] / 2, cx + wh[:, 0] / 2, cy + wh[:, 1] / 2), dim=1
+    )
+
+
 def decode_center(
     logits: torch.Tensor,
     size: torch.Tensor,
@@ -84,21 +104,14 @@ def decode_center(
             is taken (a tracker's Hanning-window motion prior); the returned logit is the
             unweighted one at the chosen cell.
     """
-    batch, height, width = logits.shape
+    batch, width = logits.shape[0], logits.shape[-1]
     flat = logits.reshape(batch, -1)
     pick = flat if window is None else torch.sigmoid(flat) * window.reshape(1, -1)
     idx = pick.argmax(dim=1)
     row = torch.div(idx, width, rounding_mode="floor")
     col = idx - row * width
     ar = torch.arange(batch, device=logits.device)
-    off = offset[ar, :, row, col]
-    wh = size[ar, :, row, col]
-    cx = (col.to(off.dtype) + off[:, 0]) / width
-    cy = (row.to(off.dtype) + off[:, 1]) / height
-    xyxy = torch.stack(
-        (cx - wh[:, 0] / 2, cy - wh[:, 1] / 2, cx + wh[:, 0] / 2, cy + wh[:, 1] / 2), dim=1
-    )
-    return xyxy, flat[ar, idx]
+    return box_at_cells(size, offset, row, col), flat[ar, idx]
 
 
 class CenterHead(nn.Module):

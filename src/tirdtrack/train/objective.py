@@ -18,6 +18,7 @@ import torch
 import torch.nn.functional as F
 
 from tirdtrack.core.boxes import torch_box_giou, torch_box_iou
+from tirdtrack.models.heads import box_at_cells
 
 __all__ = ["Objective", "center_targets", "focal_loss", "gaussian_radius", "gt_xyxy_clamped"]
 
@@ -164,7 +165,7 @@ class Objective:
         parts: dict[str, torch.Tensor],
     ) -> torch.Tensor:
         logits = outputs["center_logits"].float()
-        batch_size, height, width = logits.shape
+        height, width = logits.shape[-2:]
         gt = gt_xyxy_clamped(batch["search_box"].float())
         pos = label > 0.5
         heat, row, col, _ = center_targets(gt, height, width)
@@ -175,14 +176,11 @@ class Objective:
         if not bool(pos.any()):
             parts["l1"] = parts["giou"] = (logits.sum() * 0.0).detach()
             return total + outputs["size_map"].sum() * 0.0 + outputs["offset_map"].sum() * 0.0
-        ar = torch.arange(batch_size, device=logits.device)[pos]
-        r, c = row[pos], col[pos]
-        wh = outputs["size_map"].float()[ar, :, r, c]
-        off = outputs["offset_map"].float()[ar, :, r, c]
-        cx = (c.to(off.dtype) + off[:, 0]) / width
-        cy = (r.to(off.dtype) + off[:, 1]) / height
-        pred = torch.stack(
-            (cx - wh[:, 0] / 2, cy - wh[:, 1] / 2, cx + wh[:, 0] / 2, cy + wh[:, 1] / 2), dim=1
+        pred = box_at_cells(
+            outputs["size_map"].float()[pos],
+            outputs["offset_map"].float()[pos],
+            row[pos],
+            col[pos],
         )
         target = gt[pos]
         l1 = F.l1_loss(pred, target)
