@@ -65,3 +65,10 @@ def test_tird_with_center_head_gives_boxes_maps_and_a_confidence() -> None:
     assert out["boxes_xyxy"].shape == (2, 4) and out["score_logits"].shape == (2,)
     flat = out["center_logits"].reshape(2, -1)
     torch.testing.assert_close(out["score_logits"], flat.max(dim=1).values)
+
+
+def test_unknown_head_type_is_refused_by_name() -> None:
+    import pytest
+
+    with pytest.raises(ValueError, match=r"model\.head\.type"):
+        tiny_config("tird_fast", "model.head.type=centre")
