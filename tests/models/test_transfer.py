@@ -145,3 +145,24 @@ def test_fresh_and_bad_sources(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="source_stream"):
         transfer_weights(net, two)
     transfer_weights(net, two, source_stream="depth")
+
+
+def test_streams_select_which_streams_are_filled(tmp_path: Path) -> None:
+    """The depth-branch ablation: TIR stream from the thermal model, depth stream as built."""
+    path, src = _stark_t(tmp_path)
+    torch.manual_seed(12)
+    net = build_model(tiny_config("tird_fast", *STARK_HEADS))
+    before = _hashes(net)
+    report = transfer_weights(net, path, streams=("tir",))
+    after = _hashes(net)
+    name = "streams.depth.backbone.body.0.0.weight"
+    assert name in after, sorted(after)[:5]
+    for n in after:
+        if n.startswith("streams.depth."):
+            assert after[n] == before[n] and n in report.new, n
+        elif n.startswith("streams.tir.backbone.") or n.startswith("streams.tir.proj."):
+            assert after[n] == src[n], n
+    # The shared parts still move.
+    assert after["query_embed.weight"] == src["query_embed.weight"]
+    with pytest.raises(ValueError, match=r"streams \['rgb'\] are not in the model"):
+        transfer_weights(net, path, streams=("rgb",))

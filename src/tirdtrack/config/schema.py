@@ -144,6 +144,8 @@ class TrainConfig:
         val_ao_sequences: how many validation sequences the tracker runs on (0 = all).
         init_parts: what ``--init thermal:``/``stark:`` copies (``tirdtrack.models.transfer``
             parts; the paper's transfer: backbones into every stream, transformer and heads).
+        init_streams: which streams receive the per-stream parts (empty = all); ``[tir]``
+            leaves the depth stream freshly built (the depth-branch ablation).
     """
 
     stage: Literal["box", "score"] = "box"
@@ -176,6 +178,7 @@ class TrainConfig:
     progress: bool = True
     tensorboard: bool = True
     init_parts: tuple[str, ...] = ("backbone", "proj", "transformer", "box_head", "score_head")
+    init_streams: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.epochs < 1 or self.samples_per_epoch < 1 or self.batch_size < 1:

@@ -12,6 +12,9 @@ Sources, detected from the file:
   into every stream's backbone; layers the trunk lacks (layer4, fc, classifier) are skipped.
 * ``None``: fresh — nothing is copied.
 
+``streams`` narrows which target streams receive the per-stream parts (backbone, projection,
+adapter): the depth-branch ablation fills only ``tir`` and leaves the depth stream as built.
+
 Names that exist in source and target with different shapes are refused (``ValueError`` naming both
 tensors), never silently skipped. The report lists what was loaded, what stayed freshly initialised
 and which source tensors were not used.
@@ -106,6 +109,11 @@ def _part_of(name: str) -> str | None:
     return None  # modality_embed, merge: always fresh
 
 
+def _wanted_stream(name: str, streams: Sequence[str] | None) -> bool:
+    m = _STREAM_RE.match(name)
+    return streams is None or m is None or m.group(1) in streams
+
+
 def _plan(
     model: TrackerNet, state: Mapping[str, torch.Tensor], kind: str, source_stream: str | None
 ) -> dict[str, str]:
@@ -147,6 +155,7 @@ def transfer_weights(
     source: str | Path | None,
     parts: Sequence[str] = DEFAULT_PARTS,
     source_stream: str | None = None,
+    streams: Sequence[str] | None = None,
 ) -> TransferReport:
     """Copy weights from ``source`` into ``model`` in place (see the module docstring).
 
@@ -155,21 +164,32 @@ def transfer_weights(
         source: checkpoint path, or ``None`` for a fresh start.
         parts: subset of ``PARTS`` to copy (torchvision sources only ever fill backbones).
         source_stream: which stream of a multi-stream source to copy from.
+        streams: target streams that receive the per-stream parts; ``None`` = every stream.
 
     Raises:
-        ValueError: unknown part, unreadable source, or a shape mismatch (names both tensors).
+        ValueError: unknown part or stream, unreadable source, or a shape mismatch (names both
+            tensors).
     """
     bad = sorted(set(parts) - set(PARTS))
     if bad:
         raise ValueError(f"transfer: unknown parts {bad}; expected a subset of {PARTS}")
     targets = model.state_dict()
+    own_streams = sorted({m.group(1) for k in targets if (m := _STREAM_RE.match(k))})
+    if streams is not None:
+        unknown = sorted(set(streams) - set(own_streams))
+        if unknown:
+            raise ValueError(
+                f"transfer: streams {unknown} are not in the model (it has {own_streams})"
+            )
     if source is None:
         report = TransferReport("fresh", new=sorted(targets))
         log.info(report.summary())
         return report
     state, kind = read_source_state(source)
     plan = {
-        t: s for t, s in _plan(model, state, kind, source_stream).items() if _part_of(t) in parts
+        t: s
+        for t, s in _plan(model, state, kind, source_stream).items()
+        if _part_of(t) in parts and _wanted_stream(t, streams)
     }
     for t, s in plan.items():
         if tuple(state[s].shape) != tuple(targets[t].shape):

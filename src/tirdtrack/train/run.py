@@ -66,8 +66,17 @@ def parse_init(text: str) -> tuple[str, Path]:
     return kind, Path(path)
 
 
-def apply_init(model: torch.nn.Module, init: str, parts: tuple[str, ...]) -> str:
-    """Initialise ``model`` in place from ``init`` (``KIND:PATH``); returns a one-line summary."""
+def apply_init(
+    model: torch.nn.Module,
+    init: str,
+    parts: tuple[str, ...],
+    streams: tuple[str, ...] = (),
+) -> str:
+    """Initialise ``model`` in place from ``init`` (``KIND:PATH``); returns a one-line summary.
+
+    ``parts`` / ``streams`` (empty = every stream) narrow a ``thermal:``/``stark:``/``imagenet:``
+    transfer; a ``ckpt:`` resume-style load always takes the whole model.
+    """
     from tirdtrack.models.checkpoint import read_checkpoint
     from tirdtrack.models.transfer import read_source_state, transfer_weights
 
@@ -93,7 +102,7 @@ def apply_init(model: torch.nn.Module, init: str, parts: tuple[str, ...]) -> str
         raise ValueError(
             f"--init {init}: {path} is a {detected} file, but {kind}: expects {INIT_KINDS[kind]}"
         )
-    return transfer_weights(model, path, parts=parts).summary()
+    return transfer_weights(model, path, parts=parts, streams=streams or None).summary()
 
 
 def setup_distributed() -> DistInfo:
@@ -168,7 +177,7 @@ def train(
     torch.manual_seed(cfg.train.seed)
     model = build_model(cfg.model)
     if init is not None and resume is None:
-        init_summary = apply_init(model, init, cfg.train.init_parts)
+        init_summary = apply_init(model, init, cfg.train.init_parts, cfg.train.init_streams)
     geometry = CropGeometry.from_model(model)
     modalities = tuple(model.modalities)
     base = Path(base_dir) if base_dir is not None else None
