@@ -213,3 +213,25 @@ def test_overfits_one_batch(tiny) -> None:  # type: ignore[no-untyped-def]
     # overlaps a little: the test asks for a clear gain, not a start from zero)
     assert first["iou"] < 0.2 and last["iou"] > first["iou"] + 0.1
     assert last["total"] < 0.75 * first["total"]
+
+
+def test_best_checkpoint_is_the_best_validation(  # type: ignore[no-untyped-def]
+    tmp_path: Path, tiny, sim_generator, monkeypatch
+) -> None:
+    from tirdtrack.train.trainer import Trainer
+
+    scripted = {1: 0.20, 2: 0.50, 3: 0.50, 4: 0.30}  # epoch 2 is best; a tie does not replace it
+    monkeypatch.setattr(Trainer, "validate_ao", lambda self: {"val/ao": scripted[self.epoch]})
+    over = [*tiny, "train.epochs=4", "train.val_every=1", "train.keep_last=1"]
+    cfg = load_config(CONFIGS / "stark_t_fast.yaml", over)
+    res = train(cfg, out=tmp_path / "runs", base_dir=tmp_path, sim_generator=sim_generator)
+    assert [r["val/ao"] for r in res.history] == [0.20, 0.50, 0.50, 0.30]
+    best = read_checkpoint(res.run_dir / "best.pt")
+    assert best["extra"]["epoch"] == 2
+    # keep_last = 1 pruned epoch 2's own file; best.pt survives on its own and differs from final
+    assert [p.name for p in (res.run_dir / "checkpoints").glob("*.pt")] == ["epoch_0004.pt"]
+    pa, pb = _params(res.final_checkpoint), best["model_state"]  # type: ignore[arg-type]
+    assert any(not torch.equal(pa[k], pb[k]) for k in pa if pa[k].is_floating_point())
+    off = load_config(CONFIGS / "stark_t_fast.yaml", [*over, "train.keep_best=false"])
+    res2 = train(off, out=tmp_path / "runs2", base_dir=tmp_path, sim_generator=sim_generator)
+    assert not (res2.run_dir / "best.pt").exists()

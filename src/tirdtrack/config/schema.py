@@ -138,6 +138,8 @@ class TrainConfig:
         num_threads: torch intra-op threads of each process (0 = torch's default); on a small
             shared CPU 1 thread per process is often fastest.
         checkpoint_every, val_every: in epochs; 0 disables (a final checkpoint is always written).
+        keep_best: also keep ``best.pt``, the checkpoint of the best validation so far
+            (``val/ao``, else ``val/iou``): ``keep_last`` would otherwise prune it.
         val_samples: validation pairs for the crop-level IoU (``val/iou``).
         val_ao: also run the real tracker (``tirdtrack.track.NetTracker`` with the ``track``
             section) over the validation sequences and report GOT-10k AO / SR@0.5 (``val/ao``).
@@ -170,6 +172,7 @@ class TrainConfig:
     num_threads: int = 0
     checkpoint_every: int = 10
     keep_last: int = 3
+    keep_best: bool = True
     val_every: int = 10
     val_samples: int = 500
     val_ao: bool = True

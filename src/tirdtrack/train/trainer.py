@@ -15,6 +15,8 @@ Run directory (``make_run_dir``; auto-numbered ``<root>/<name>-NNN``)::
     tb/               TensorBoard scalars
     checkpoints/      epoch_NNNN.pt, the last ``keep_last`` kept
     final.pt          the weights after the last epoch
+    best.pt           the checkpoint of the best validation so far (``keep_best``; ``val/ao``
+                      where the tracker ran, else ``val/iou``): selection on val, never on test
 """
 
 from __future__ import annotations
@@ -58,6 +60,7 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 CHECKPOINT_DIR = "checkpoints"
+BEST_NAME = "best.pt"
 
 
 @dataclass(frozen=True)
@@ -496,7 +499,10 @@ class Trainer:
                     row.update(self.validate())
                     if self.tcfg.val_ao:
                         row.update(self.validate_ao())
+                best = self._is_best(row)
                 self.history.append(row)
+                if best:
+                    self.save(self.run_dir / BEST_NAME)
                 self._log_epoch(row)
                 every = self.tcfg.checkpoint_every
                 if (every > 0 and self.epoch % every == 0) or self.epoch == stop:
@@ -541,6 +547,19 @@ class Trainer:
             f.write(json.dumps(row, sort_keys=True) + "\n")
         shown = ", ".join(f"{k} {v:.4g}" for k, v in sorted(row.items()) if k != "epoch")
         log.info("epoch %d/%d: %s", self.epoch, self.tcfg.epochs, shown)
+
+    def _is_best(self, row: dict[str, float]) -> bool:
+        """Whether ``row`` (not yet in the history) beats every earlier validation."""
+        if not self.tcfg.keep_best:
+            return False
+        key = next((k for k in ("val/ao", "val/iou") if k in row), None)
+        if key is None or not math.isfinite(row[key]):
+            return False
+        earlier = [r[key] for r in self.history if key in r and math.isfinite(r[key])]
+        if earlier and row[key] <= max(earlier):
+            return False
+        log.info("epoch %d: best %s so far (%.4f) → %s", self.epoch, key, row[key], BEST_NAME)
+        return True
 
     def _prune(self, ckpt_dir: Path) -> None:
         if not self.dist.is_main:
