@@ -26,7 +26,7 @@ import logging
 import pickle
 import re
 import zipfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -109,6 +109,11 @@ def _part_of(name: str) -> str | None:
     return None  # modality_embed, merge: always fresh
 
 
+def _stream_names(names: Iterable[str]) -> list[str]:
+    """The stream names (``tir``, ``depth``, ``rgb``) that occur in these tensor names."""
+    return sorted({m.group(1) for k in names if (m := _STREAM_RE.match(k))})
+
+
 def _wanted_stream(name: str, streams: Sequence[str] | None) -> bool:
     m = _STREAM_RE.match(name)
     return streams is None or m is None or m.group(1) in streams
@@ -130,7 +135,7 @@ def _plan(
                     if cand in state:
                         plan[name] = cand
         return plan
-    src_streams = sorted({m.group(1) for k in state if (m := _STREAM_RE.match(k))})
+    src_streams = _stream_names(state)
     if source_stream is None:
         if len(src_streams) != 1:
             raise ValueError(
@@ -174,8 +179,8 @@ def transfer_weights(
     if bad:
         raise ValueError(f"transfer: unknown parts {bad}; expected a subset of {PARTS}")
     targets = model.state_dict()
-    own_streams = sorted({m.group(1) for k in targets if (m := _STREAM_RE.match(k))})
     if streams is not None:
+        own_streams = _stream_names(targets)
         unknown = sorted(set(streams) - set(own_streams))
         if unknown:
             raise ValueError(
