@@ -13,11 +13,12 @@ from tirdtrack.config.model import (
     HeadConfig,
     InputEncoding,
 )
+from tirdtrack.config.schema import TrackConfig
 from tirdtrack.core.boxes import xywh_to_cxcywh
 from tirdtrack.core.crop import box_to_crop, crop_params
 from tirdtrack.models import build_model, save_checkpoint
 from tirdtrack.track.net_tracker import NetTracker
-from tirdtrack.track.registry import TrackerSpec, build_tracker
+from tirdtrack.track.registry import TrackerSpec, build_tracker, track_options
 from tirdtrack.track.runner import track_sequence
 
 from .blobworld import H, W, blob_sequence, tiny_config
@@ -223,3 +224,22 @@ def test_center_head_tracker_uses_a_hanning_window() -> None:
     assert np.all(np.isfinite(res.boxes_xywh)) and np.all(
         (res.confidence >= 0) & (res.confidence <= 1)
     )
+
+
+def test_window_influence_blends_the_hanning_window_with_a_flat_one() -> None:
+    torch.manual_seed(0)
+    cfg = tiny_config(head=HeadConfig(channels=16, type="center"), num_templates=1)
+    net = build_model(cfg)
+    full = NetTracker(net, cfg.encoding, "cpu", window_influence=1.0)._window
+    half = NetTracker(net, cfg.encoding, "cpu", window_influence=0.5)._window
+    assert full is not None and half is not None
+    # (1 - w) + w * hann: at w = 0.5 every weight is the mean of 1 and the full window's
+    torch.testing.assert_close(half, 0.5 + 0.5 * full)
+    assert float(half.max()) <= 1.0 and float(half.min()) >= 0.5
+    assert NetTracker(net, cfg.encoding, "cpu", window_influence=0.0)._window is None
+    with pytest.raises(ValueError, match="window_influence"):
+        NetTracker(net, cfg.encoding, "cpu", window_influence=1.5)
+    with pytest.raises(ValueError, match="window_influence"):
+        TrackConfig(window_influence=-0.1)
+    # the config key reaches the tracker through the one option map
+    assert track_options(TrackConfig(window_influence=0.25))["window_influence"] == 0.25

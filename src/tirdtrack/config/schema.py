@@ -210,6 +210,9 @@ class TrackConfig:
         max_search_factor: cap on the widened search factor.
         clip_margin_px: STARK ``clip_box`` margin keeping the state inside the image.
         window: centre-head models: Hanning-window motion prior on the heat map (OSTrack).
+        window_influence: how much of that prior: the heat map is weighted by
+            ``(1 - w) + w * hann`` (SiamFC/pysot's ``window_influence``); 1 = the full window
+            (OSTrack), 0 = none. Tune on the val suite.
     """
 
     update_interval: int = 200
@@ -219,6 +222,13 @@ class TrackConfig:
     max_search_factor: float = 8.0
     clip_margin_px: float = 10.0
     window: bool = True
+    window_influence: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.window_influence <= 1.0:
+            raise ValueError(
+                f"track.window_influence must be in [0, 1], got {self.window_influence}"
+            )
 
 
 @dataclass(frozen=True)

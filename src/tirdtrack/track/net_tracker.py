@@ -55,6 +55,8 @@ class NetTracker(Tracker):
         window: centre-head networks only: weight the heat map with a Hanning window before
             its maximum is taken (OSTrack's motion prior: of two equal peaks, the one nearer the
             previous position wins). The reported score stays the unweighted peak.
+        window_influence: the share of the window in the weights, ``(1 - w) + w * hann``
+            (1 = the full window, 0 = a flat one); in [0, 1].
         rgb_source: where an RGB stream's image comes from: ``"rgb"`` (the frame's visible
             image) or ``"tir"`` (the thermal frame as 8-bit grey in all three channels, as the
             paper ran its RGB-D baselines on TIR-D data; ``core.modality.tir_as_rgb8``).
@@ -74,6 +76,7 @@ class NetTracker(Tracker):
         max_search_factor: float = 8.0,
         clip_margin_px: float = 10.0,
         window: bool = True,
+        window_influence: float = 1.0,
         rgb_source: str = "rgb",
     ) -> None:
         super().__init__()
@@ -91,10 +94,17 @@ class NetTracker(Tracker):
         self.widen_factor = float(widen_factor)
         self.max_search_factor = float(max(max_search_factor, net.search_factor))
         self.clip_margin_px = float(clip_margin_px)
+        if not 0.0 <= float(window_influence) <= 1.0:
+            raise ValueError(
+                f"net tracker: window_influence must be in [0, 1], got {window_influence}"
+            )
         side = int(net.search_size) // 16
         hann = torch.hann_window(side + 2, periodic=False, dtype=torch.float32)[1:-1]
-        use_window = window and bool(getattr(net, "has_center_head", False))
-        self._window = (hann[:, None] * hann[None, :]).to(self.device) if use_window else None
+        weights = (1.0 - window_influence) + window_influence * (hann[:, None] * hann[None, :])
+        use_window = (
+            window and window_influence > 0 and bool(getattr(net, "has_center_head", False))
+        )
+        self._window = weights.to(self.device) if use_window else None
         self._state = np.zeros(4)
         self._cache: Any = None
         self._frame_id = 0

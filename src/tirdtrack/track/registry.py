@@ -38,6 +38,7 @@ def track_options(track_cfg: Any) -> dict[str, Any]:
         "max_search_factor",
         "clip_margin_px",
         "window",
+        "window_influence",
     )
     return {k: getattr(track_cfg, k) for k in keys}
 

@@ -435,6 +435,7 @@ class Trainer:
         """
         from tirdtrack.eval.metrics import SequenceRun, ao_ious
         from tirdtrack.track.net_tracker import NetTracker
+        from tirdtrack.track.registry import track_options
         from tirdtrack.track.runner import track_sequence
 
         seqs = self.val_sequences
@@ -442,18 +443,8 @@ class Trainer:
             seqs = seqs[: self.tcfg.val_ao_sequences]
         if not seqs:
             return {}
-        tc = self.cfg.track
         tracker = NetTracker(
-            self.model,
-            self.cfg.model.encoding,
-            self.device,
-            update_interval=tc.update_interval,
-            update_threshold=tc.update_threshold,
-            lost_threshold=tc.lost_threshold,
-            widen_factor=tc.widen_factor,
-            max_search_factor=tc.max_search_factor,
-            clip_margin_px=tc.clip_margin_px,
-            window=tc.window,
+            self.model, self.cfg.model.encoding, self.device, **track_options(self.cfg.track)
         )
         total, count, hits = 0.0, 0.0, 0.0
         for seq in seqs[self.dist.rank :: self.dist.world_size]:
