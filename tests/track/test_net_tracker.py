@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -16,12 +17,13 @@ from tirdtrack.config.model import (
 from tirdtrack.config.schema import TrackConfig
 from tirdtrack.core.boxes import xywh_to_cxcywh
 from tirdtrack.core.crop import box_to_crop, crop_params
+from tirdtrack.core.sequence import Sequence
 from tirdtrack.models import build_model, save_checkpoint
-from tirdtrack.track.net_tracker import NetTracker
+from tirdtrack.track.net_tracker import DEPTH_GATE_GROWTH_M, NetTracker
 from tirdtrack.track.registry import TrackerSpec, build_tracker, track_options
 from tirdtrack.track.runner import track_sequence
 
-from .blobworld import H, W, blob_sequence, tiny_config
+from .blobworld import H, W, blob_meta, blob_sequence, blob_world, tiny_config
 
 torch.set_num_threads(1)
 
@@ -243,3 +245,80 @@ def test_window_influence_blends_the_hanning_window_with_a_flat_one() -> None:
         TrackConfig(window_influence=-0.1)
     # the config key reaches the tracker through the one option map
     assert track_options(TrackConfig(window_influence=0.25))["window_influence"] == 0.25
+
+
+def _still_world(n: int) -> Sequence:
+    """The blob world's first frame, ``n`` times: the walker (3 m) stands before a wall (6 m)."""
+    gt, tir, depth = blob_world(1)
+    return Sequence(
+        blob_meta("still", n),
+        np.repeat(gt, n, axis=0),
+        {"tir": lambda i: tir[0], "depth": lambda i: depth[0]},
+    )
+
+
+def _answer(net: OracleNet, tracker: NetTracker, box: np.ndarray) -> None:
+    params = crop_params(tracker._state, net.search_factor, net.search_size)
+    net.answer = xywh_to_cxcywh(box_to_crop(box, params)) / net.search_size
+
+
+def test_depth_gate_holds_the_state_when_the_box_jumps_to_another_range() -> None:
+    seq = _still_world(40)
+    enc = InputEncoding(tir_min=6500.0, tir_max=8500.0)
+    net = OracleNet()
+    tracker = NetTracker(net, enc, clip_margin_px=0.0, lost_threshold=0.3, depth_gate_m=0.45)
+    target = seq.gt_xywh[0]
+    tracker.initialize(seq.frame(0), target, seq.meta)
+    # localize: the walker's surface at 3 m + the 0.1 m body half-depth
+    assert tracker._target_depth == pytest.approx(3.1)
+    wall = target + np.array([25.0, 0.0, 0.0, 0.0])  # same size, on the wall behind (6 m)
+    _answer(net, tracker, wall)
+    out = tracker.track(seq.frame(1))
+    np.testing.assert_allclose(out.box_xywh, target)  # held
+    assert out.score == pytest.approx(0.3)  # capped at the lost threshold: "lost"
+    _answer(net, tracker, target)
+    out = tracker.track(seq.frame(2))
+    np.testing.assert_allclose(out.box_xywh, target, atol=1e-4)
+    assert out.score == pytest.approx(1 / (1 + math.exp(-4.0)))  # the network's own score
+    # the tolerance grows by DEPTH_GATE_GROWTH_M per frame without a confirmed depth: the 3 m
+    # jump passes once 0.45 + 0.1 k > 3.0, i.e. on the 26th wall frame (k counts from 1)
+    assert DEPTH_GATE_GROWTH_M == 0.1
+    held = 0
+    for i in range(3, 40):
+        _answer(net, tracker, wall)
+        out = tracker.track(seq.frame(i))
+        if not np.allclose(out.box_xywh, target, atol=1e-4):
+            break
+        held += 1
+    assert held == 25
+    np.testing.assert_allclose(out.box_xywh, wall, atol=1e-4)
+    assert tracker._target_depth == pytest.approx(6.1)
+    # without the gate the first wall box is taken at once
+    free = NetTracker(OracleNet(), enc, clip_margin_px=0.0, lost_threshold=0.3)
+    free.initialize(seq.frame(0), target, seq.meta)
+    _answer(free.net, free, wall)
+    np.testing.assert_allclose(free.track(seq.frame(1)).box_xywh, wall, atol=1e-4)
+    with pytest.raises(ValueError, match="depth_gate_m"):
+        NetTracker(net, enc, depth_gate_m=-1.0)
+    with pytest.raises(ValueError, match="depth_gate_m"):
+        TrackConfig(depth_gate_m=float("nan"))
+
+
+def test_depth_gate_accepts_boxes_without_depth_and_frames_without_a_camera() -> None:
+    seq = _still_world(3)
+    enc = InputEncoding(tir_min=6500.0, tir_max=8500.0)
+    net = OracleNet()
+    tracker = NetTracker(net, enc, clip_margin_px=0.0, depth_gate_m=0.45)
+    target = seq.gt_xywh[0]
+    tracker.initialize(seq.frame(0), target, seq.meta)
+    # a box between the LiDAR scan lines (rows 0, 6, 12, ...) holds no depth: nothing to judge
+    gap = np.array([40.0, 1.0, 10.0, 4.0])
+    _answer(net, tracker, gap)
+    np.testing.assert_allclose(tracker.track(seq.frame(1)).box_xywh, gap, atol=1e-4)
+    assert tracker._target_depth == pytest.approx(3.1)  # kept
+    # no camera in the meta: no localisation, the gate is open
+    blind = NetTracker(OracleNet(), enc, clip_margin_px=0.0, depth_gate_m=0.45)
+    blind.initialize(seq.frame(0), target, None)
+    wall = target + np.array([25.0, 0.0, 0.0, 0.0])
+    _answer(blind.net, blind, wall)
+    np.testing.assert_allclose(blind.track(seq.frame(1)).box_xywh, wall, atol=1e-4)

@@ -9,6 +9,15 @@ the presence score exceeds ``update_threshold``, the dynamic template slot is re
 new box. Lost handling: when the score falls below ``lost_threshold`` the state keeps the last
 confident box, the reported score is the low network score, and the search factor grows by
 ``widen_factor`` per lost frame (up to ``max_search_factor``) until the target is found again.
+
+Depth gate (``depth_gate_m`` > 0; any model, since the runner always loads depth for the range):
+the target's depth is followed from frame to frame (``localize`` with the last depth as its prior,
+so a nearer occluder's mode is not taken for it). A new box whose depth lies further than
+``depth_gate_m`` plus ``DEPTH_GATE_GROWTH_M`` per frame since the last confirmed depth from the
+target's counts as lost like a low score: the state is held and the reported score is capped at
+``lost_threshold``. A person of the same temperature crossing in front is then rejected by range,
+which appearance alone cannot do. Boxes without depth support are accepted and leave the depth as
+it was.
 """
 
 from __future__ import annotations
@@ -32,8 +41,13 @@ from tirdtrack.core.modality import InputEncoding, encode, tir_as_rgb8
 from tirdtrack.core.sequence import Frame
 
 from .base import Tracker
+from .localize import localize
 
-__all__ = ["NetTracker"]
+__all__ = ["DEPTH_GATE_GROWTH_M", "NetTracker"]
+
+#: depth-gate tolerance growth per frame without a confirmed depth: a walking person covers up to
+#: about 2.5 m/s, i.e. 0.1 m per frame at 25 fps
+DEPTH_GATE_GROWTH_M = 0.1
 
 
 class NetTracker(Tracker):
@@ -57,6 +71,9 @@ class NetTracker(Tracker):
             previous position wins). The reported score stays the unweighted peak.
         window_influence: the share of the window in the weights, ``(1 - w) + w * hann``
             (1 = the full window, 0 = a flat one); in [0, 1].
+        depth_gate_m: reject a box whose target depth differs from the followed one by more than
+            this (plus :data:`DEPTH_GATE_GROWTH_M` per frame since it was last confirmed);
+            0 = off. Needs depth in the frames and a camera in the sequence meta.
         rgb_source: where an RGB stream's image comes from: ``"rgb"`` (the frame's visible
             image) or ``"tir"`` (the thermal frame as 8-bit grey in all three channels, as the
             paper ran its RGB-D baselines on TIR-D data; ``core.modality.tir_as_rgb8``).
@@ -77,6 +94,7 @@ class NetTracker(Tracker):
         clip_margin_px: float = 10.0,
         window: bool = True,
         window_influence: float = 1.0,
+        depth_gate_m: float = 0.0,
         rgb_source: str = "rgb",
     ) -> None:
         super().__init__()
@@ -105,6 +123,12 @@ class NetTracker(Tracker):
             window and window_influence > 0 and bool(getattr(net, "has_center_head", False))
         )
         self._window = weights.to(self.device) if use_window else None
+        if not float(depth_gate_m) >= 0.0:
+            raise ValueError(f"net tracker: depth_gate_m must be >= 0, got {depth_gate_m}")
+        self.depth_gate_m = float(depth_gate_m)
+        #: followed target depth (m, body centre) and frames since it was last confirmed
+        self._target_depth: float | None = None
+        self._depth_age = 0
         self._state = np.zeros(4)
         self._cache: Any = None
         self._frame_id = 0
@@ -147,6 +171,9 @@ class NetTracker(Tracker):
         self._state = box_xywh.copy()
         self._frame_id = 0
         self._lost = 0
+        self._target_depth, self._depth_age = None, 0
+        if self.depth_gate_m > 0:
+            self._depth_check(frame, box_xywh)
 
     @property
     def search_factor(self) -> float:
@@ -177,7 +204,12 @@ class NetTracker(Tracker):
         # state there would make the next crop lose the target for good, so hold it
         if score < self.lost_threshold:
             self._lost += 1
+            self._depth_age += 1
             return self._state.copy(), score
+        if self.depth_gate_m > 0 and not self._depth_check(frame, box):
+            # the box is on something at another range (a crossing person, a wall): hold
+            self._lost += 1
+            return self._state.copy(), min(score, self.lost_threshold)
         self._lost = 0
         self._state = box
         if (
@@ -190,6 +222,22 @@ class NetTracker(Tracker):
             template, tmask = self._template(frame, box)
             self._cache = self.net.update_template(self._cache, 1, template, tmask)
         return box.copy(), score
+
+    def _depth_check(self, frame: Frame, box: np.ndarray) -> bool:
+        """Whether ``box``'s target depth agrees with the followed one; updates it if so."""
+        if frame.depth_m is None or self.camera is None:
+            return True
+        loc = localize(box, frame.depth_m, self.camera, prior_depth_m=self._target_depth)
+        if not loc.valid:
+            self._depth_age += 1
+            return True
+        if self._target_depth is not None:
+            tol = self.depth_gate_m + DEPTH_GATE_GROWTH_M * self._depth_age
+            if abs(loc.depth_m - self._target_depth) > tol:
+                self._depth_age += 1
+                return False
+        self._target_depth, self._depth_age = loc.depth_m, 1
+        return True
 
     def _margin(self) -> float:
         # STARK's 10 px margin is meant for large images; never more than a quarter of a small
