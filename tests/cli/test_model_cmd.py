@@ -65,3 +65,32 @@ def test_bad_inputs_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     cfg = official_stark_config(False)
     ckpt = save_checkpoint(tmp_path / "c.pt", build_model(cfg), cfg)
     assert main(["model", "info", str(ckpt), "--set", "model.name=x"]) == 2
+
+
+def test_export_carries_the_runs_track_section_with_val_chosen_overrides(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from tirdtrack.config import ExperimentConfig, TrackConfig, load_config
+    from tirdtrack.models.checkpoint import safetensors_track_config
+    from tirdtrack.track.registry import TrackerSpec, build_tracker
+
+    exp = load_config(CONFIGS / "tird_fast.yaml", TINY[1::2])
+    full = ExperimentConfig(model=exp.model, track=TrackConfig(lost_threshold=0.1))
+    ckpt = save_checkpoint(tmp_path / "run.pt", build_model(full.model), full)
+    st = tmp_path / "m.safetensors"
+    args = ["model", "export", str(ckpt), str(st), "--set", "track.depth_gate_m=0.5"]
+    assert main([*args, "--set", "track.window_influence=0.75"]) == 0
+    track = safetensors_track_config(st)
+    assert track is not None
+    # the run's own setting stays, the overrides are added, the rest are the schema defaults
+    assert track["lost_threshold"] == 0.1 and track["depth_gate_m"] == 0.5
+    assert track["window_influence"] == 0.75 and track["update_interval"] == 200
+    tracker = build_tracker(TrackerSpec("net", st))
+    assert tracker.depth_gate_m == 0.5 and tracker.lost_threshold == 0.1
+    capsys.readouterr()
+    assert main(["model", "export", str(ckpt), str(st), "--set", "model.name=x"]) == 2
+    assert "only track.KEY=VALUE" in capsys.readouterr().err
+    assert main(["model", "export", str(ckpt), str(st), "--set", "track.depth_gate=1"]) == 2
+    assert "depth_gate" in capsys.readouterr().err
+    assert main(["model", "export", str(ckpt), str(st), "--set", "track.depth_gate_m=-1"]) == 2
+    assert "depth_gate_m" in capsys.readouterr().err

@@ -49,6 +49,15 @@ def add_parser(
     exp = sub.add_parser("export", help="checkpoint → .safetensors + .json config")
     exp.add_argument("checkpoint", type=Path)
     exp.add_argument("out", type=Path)
+    exp.add_argument(
+        "--set",
+        dest="track_overrides",
+        action="append",
+        default=[],
+        metavar="track.KEY=VALUE",
+        help="tracker setting the exported model carries (chosen on the val suite), e.g. "
+        "track.depth_gate_m=0.5; repeatable",
+    )
     return p
 
 
@@ -104,6 +113,26 @@ def run(args: argparse.Namespace) -> int:
 
     full = read_checkpoint(args.checkpoint).get("config")
     track = full.get("track") if isinstance(full, dict) else None
-    out = export_safetensors(args.out, net, cfg, track if isinstance(track, dict) else None)
+    track = _track_with_overrides(
+        track if isinstance(track, dict) else None, args.track_overrides, args.checkpoint
+    )
+    out = export_safetensors(args.out, net, cfg, track)
     print(f"{args.checkpoint} → {out} + {out.with_suffix('.json')}")
     return 0
+
+
+def _track_with_overrides(track: dict | None, overrides: list[str], source: Path) -> dict | None:
+    """The run's ``track`` section with ``track.KEY=VALUE`` overrides, checked by the schema."""
+    if not overrides:
+        return track
+    from tirdtrack.config import TrackConfig, config_from_dict, config_to_dict
+    from tirdtrack.config.loader import ConfigError, apply_overrides
+
+    keys = []
+    for text in overrides:
+        if not text.startswith("track."):
+            raise ConfigError(f"model export --set {text!r}: only track.KEY=VALUE is exported")
+        keys.append(text.removeprefix("track."))
+    base = config_to_dict(config_from_dict(TrackConfig, track or {}, f"{source} (track config)"))
+    merged = apply_overrides(TrackConfig, base, keys)
+    return config_to_dict(config_from_dict(TrackConfig, merged, "model export --set"))
