@@ -78,19 +78,19 @@ def test_export_carries_the_runs_track_section_with_val_chosen_overrides(
     full = ExperimentConfig(model=exp.model, track=TrackConfig(lost_threshold=0.1))
     ckpt = save_checkpoint(tmp_path / "run.pt", build_model(full.model), full)
     st = tmp_path / "m.safetensors"
-    args = ["model", "export", str(ckpt), str(st), "--set", "track.depth_gate_m=0.5"]
+    args = ["model", "export", str(ckpt), str(st), "--set", "track.depth_window_m=1.0"]
     assert main([*args, "--set", "track.window_influence=0.75"]) == 0
     track = safetensors_track_config(st)
     assert track is not None
     # the run's own setting stays, the overrides are added, the rest are the schema defaults
-    assert track["lost_threshold"] == 0.1 and track["depth_gate_m"] == 0.5
+    assert track["lost_threshold"] == 0.1 and track["depth_window_m"] == 1.0
     assert track["window_influence"] == 0.75 and track["update_interval"] == 200
     tracker = build_tracker(TrackerSpec("net", st))
-    assert tracker.depth_gate_m == 0.5 and tracker.lost_threshold == 0.1
+    assert tracker.depth_window_m == 1.0 and tracker.lost_threshold == 0.1
     capsys.readouterr()
     assert main(["model", "export", str(ckpt), str(st), "--set", "model.name=x"]) == 2
     assert "only track.KEY=VALUE" in capsys.readouterr().err
-    assert main(["model", "export", str(ckpt), str(st), "--set", "track.depth_gate=1"]) == 2
-    assert "depth_gate" in capsys.readouterr().err
-    assert main(["model", "export", str(ckpt), str(st), "--set", "track.depth_gate_m=-1"]) == 2
-    assert "depth_gate_m" in capsys.readouterr().err
+    assert main(["model", "export", str(ckpt), str(st), "--set", "track.depth_window=1"]) == 2
+    assert "depth_window" in capsys.readouterr().err
+    assert main(["model", "export", str(ckpt), str(st), "--set", "track.depth_window_m=-1"]) == 2
+    assert "depth_window_m" in capsys.readouterr().err

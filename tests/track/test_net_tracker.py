@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -17,13 +16,14 @@ from tirdtrack.config.model import (
 from tirdtrack.config.schema import TrackConfig
 from tirdtrack.core.boxes import xywh_to_cxcywh
 from tirdtrack.core.crop import box_to_crop, crop_params
-from tirdtrack.core.sequence import Sequence
+from tirdtrack.core.sequence import Frame
 from tirdtrack.models import build_model, save_checkpoint
-from tirdtrack.track.net_tracker import DEPTH_GATE_GROWTH_M, NetTracker
+from tirdtrack.models.heads import decode_center
+from tirdtrack.track.net_tracker import DEPTH_GROWTH_M, DEPTH_WINDOW_FLOOR, NetTracker
 from tirdtrack.track.registry import TrackerSpec, build_tracker, track_options
 from tirdtrack.track.runner import track_sequence
 
-from .blobworld import H, W, blob_meta, blob_sequence, blob_world, tiny_config
+from .blobworld import H, W, blob_meta, blob_sequence, tiny_config
 
 torch.set_num_threads(1)
 
@@ -247,78 +247,100 @@ def test_window_influence_blends_the_hanning_window_with_a_flat_one() -> None:
     assert track_options(TrackConfig(window_influence=0.25))["window_influence"] == 0.25
 
 
-def _still_world(n: int) -> Sequence:
-    """The blob world's first frame, ``n`` times: the walker (3 m) stands before a wall (6 m)."""
-    gt, tir, depth = blob_world(1)
-    return Sequence(
-        blob_meta("still", n),
-        np.repeat(gt, n, axis=0),
-        {"tir": lambda i: tir[0], "depth": lambda i: depth[0]},
+class HeatNet(OracleNet):
+    """A centre-head stand-in: decodes a heat map the test sets with the real ``decode_center``,
+    so the tracker's window (Hanning × depth) decides which peak wins."""
+
+    has_center_head = True
+
+    def __init__(self, heat: np.ndarray) -> None:
+        super().__init__()
+        self.heat = torch.tensor(heat, dtype=torch.float32)[None]  # (1, 4, 4) probabilities
+
+    def forward_search(self, cache, search, mask=None, window=None):
+        side = self.heat.shape[-1]
+        logits = torch.logit(self.heat)
+        size = torch.full((1, 2, side, side), 0.25)  # a quarter of the crop
+        offset = torch.full((1, 2, side, side), 0.5)  # cell centres
+        xyxy, peak = decode_center(logits, size, offset, window)
+        cxcywh = torch.cat([(xyxy[:, :2] + xyxy[:, 2:]) / 2, xyxy[:, 2:] - xyxy[:, :2]], dim=1)
+        return {"boxes": cxcywh, "score_logits": peak}
+
+
+def _two_range_frame() -> Frame:
+    """96 x 72 depth: 3 m left of x = 48, 6 m right of it; no returns in x 16-32, y 4-20; and
+    image x 40-48, y 36-52 at 6 m (half of one 16-px cell of the crop below)."""
+    depth = np.full((H, W), 3.0, np.float32)
+    depth[:, 48:] = 6.0
+    depth[4:20, 16:32] = 0.0
+    depth[36:52, 40:48] = 6.0
+    return Frame(0, tir=np.full((H, W), 7000, np.uint16), depth_m=depth)
+
+
+def test_depth_window_weights_each_cell_by_its_share_of_returns_at_the_target_depth() -> None:
+    enc = InputEncoding(tir_min=6500.0, tir_max=8500.0)
+    tracker = NetTracker(HeatNet(np.full((4, 4), 0.5)), enc, depth_window_m=0.5)
+    frame = _two_range_frame()
+    # a 16 x 16 box centred on (48, 36), search factor 4: a 64-px crop at scale 1, x 16-80,
+    # y 4-68, i.e. 4 x 4 cells of 16 px; the target (box x 24-40 on the 3 m side) at 3.1 m
+    tracker.initialize(frame, np.array([24.0, 28.0, 16.0, 16.0]), blob_meta("two", 1))
+    assert tracker._target_depth == pytest.approx(3.1)  # the 3 m surface + 0.1 m body half-depth
+    params = crop_params(np.array([40.0, 28.0, 16.0, 16.0]), 4.0, 64)
+    assert (params.x1, params.y1, params.crop_size) == (16, 4, 64)
+    weights = tracker._depth_weights(frame, params).numpy()
+    f = DEPTH_WINDOW_FLOOR
+    expected = np.array(
+        [
+            [1.0, 1.0, f, f],  # cell (0, 0) has no returns: no opinion
+            [1.0, 1.0, f, f],
+            [1.0, f + (1 - f) * 0.5, f, f],  # half its returns at 6 m
+            [1.0, 1.0, f, f],
+        ]
     )
+    np.testing.assert_allclose(weights, expected, rtol=1e-6)
 
 
-def _answer(net: OracleNet, tracker: NetTracker, box: np.ndarray) -> None:
-    params = crop_params(tracker._state, net.search_factor, net.search_size)
-    net.answer = xywh_to_cxcywh(box_to_crop(box, params)) / net.search_size
-
-
-def test_depth_gate_holds_the_state_when_the_box_jumps_to_another_range() -> None:
-    seq = _still_world(40)
+def test_depth_window_picks_the_peak_at_the_targets_range_over_a_nearer_twin() -> None:
     enc = InputEncoding(tir_min=6500.0, tir_max=8500.0)
+    frame = _two_range_frame()
+    heat = np.full((4, 4), 0.01)
+    heat[1, 0] = 0.8  # the target, at 3 m, off-centre
+    heat[1, 2] = 0.8  # a twin of the same temperature at 6 m, nearer the centre of the crop
+    meta = blob_meta("two", 2)
+    start = np.array([40.0, 28.0, 16.0, 16.0])  # search crop x 16-80, y 4-68 as above
+    picks = {}
+    for d in (0.0, 1.0):
+        tracker = NetTracker(HeatNet(heat), enc, clip_margin_px=0.0, depth_window_m=d)
+        tracker.initialize(frame, start, meta)
+        tracker._target_depth = 3.1  # as if followed there (the start box straddles both)
+        picks[d] = tracker.track(frame).box_xywh
+    # cell (1, c) centre in the crop: (16 c + 8, 24); box 16 x 16 (a quarter of 64 px)
+    np.testing.assert_allclose(picks[0.0], [16 + 40 - 8, 4 + 24 - 8, 16, 16])  # Hanning: the twin
+    np.testing.assert_allclose(picks[1.0], [16 + 8 - 8, 4 + 24 - 8, 16, 16])  # depth: the target
+
+
+def test_followed_depth_ignores_boxes_at_another_range_until_the_tolerance_grows() -> None:
+    enc = InputEncoding(tir_min=6500.0, tir_max=8500.0)
+    frame = _two_range_frame()
     net = OracleNet()
-    tracker = NetTracker(net, enc, clip_margin_px=0.0, lost_threshold=0.3, depth_gate_m=0.45)
-    target = seq.gt_xywh[0]
-    tracker.initialize(seq.frame(0), target, seq.meta)
-    # localize: the walker's surface at 3 m + the 0.1 m body half-depth
-    assert tracker._target_depth == pytest.approx(3.1)
-    wall = target + np.array([25.0, 0.0, 0.0, 0.0])  # same size, on the wall behind (6 m)
-    _answer(net, tracker, wall)
-    out = tracker.track(seq.frame(1))
-    np.testing.assert_allclose(out.box_xywh, target)  # held
-    assert out.score == pytest.approx(0.3)  # capped at the lost threshold: "lost"
-    _answer(net, tracker, target)
-    out = tracker.track(seq.frame(2))
-    np.testing.assert_allclose(out.box_xywh, target, atol=1e-4)
-    assert out.score == pytest.approx(1 / (1 + math.exp(-4.0)))  # the network's own score
-    # the tolerance grows by DEPTH_GATE_GROWTH_M per frame without a confirmed depth: the 3 m
-    # jump passes once 0.45 + 0.1 k > 3.0, i.e. on the 26th wall frame (k counts from 1)
-    assert DEPTH_GATE_GROWTH_M == 0.1
-    held = 0
-    for i in range(3, 40):
-        _answer(net, tracker, wall)
-        out = tracker.track(seq.frame(i))
-        if not np.allclose(out.box_xywh, target, atol=1e-4):
-            break
-        held += 1
-    assert held == 25
-    np.testing.assert_allclose(out.box_xywh, wall, atol=1e-4)
+    tracker = NetTracker(net, enc, clip_margin_px=0.0, depth_window_m=0.45)
+    target = np.array([56.0, 28.0, 16.0, 16.0])  # on the 6 m side
+    tracker.initialize(frame, target, blob_meta("two", 40))
     assert tracker._target_depth == pytest.approx(6.1)
-    # without the gate the first wall box is taken at once
-    free = NetTracker(OracleNet(), enc, clip_margin_px=0.0, lost_threshold=0.3)
-    free.initialize(seq.frame(0), target, seq.meta)
-    _answer(free.net, free, wall)
-    np.testing.assert_allclose(free.track(seq.frame(1)).box_xywh, wall, atol=1e-4)
-    with pytest.raises(ValueError, match="depth_gate_m"):
-        NetTracker(net, enc, depth_gate_m=-1.0)
-    with pytest.raises(ValueError, match="depth_gate_m"):
-        TrackConfig(depth_gate_m=float("nan"))
-
-
-def test_depth_gate_accepts_boxes_without_depth_and_frames_without_a_camera() -> None:
-    seq = _still_world(3)
-    enc = InputEncoding(tir_min=6500.0, tir_max=8500.0)
-    net = OracleNet()
-    tracker = NetTracker(net, enc, clip_margin_px=0.0, depth_gate_m=0.45)
-    target = seq.gt_xywh[0]
-    tracker.initialize(seq.frame(0), target, seq.meta)
-    # a box between the LiDAR scan lines (rows 0, 6, 12, ...) holds no depth: nothing to judge
-    gap = np.array([40.0, 1.0, 10.0, 4.0])
-    _answer(net, tracker, gap)
-    np.testing.assert_allclose(tracker.track(seq.frame(1)).box_xywh, gap, atol=1e-4)
-    assert tracker._target_depth == pytest.approx(3.1)  # kept
-    # no camera in the meta: no localisation, the gate is open
-    blind = NetTracker(OracleNet(), enc, clip_margin_px=0.0, depth_gate_m=0.45)
-    blind.initialize(seq.frame(0), target, None)
-    wall = target + np.array([25.0, 0.0, 0.0, 0.0])
-    _answer(blind.net, blind, wall)
-    np.testing.assert_allclose(blind.track(seq.frame(1)).box_xywh, wall, atol=1e-4)
+    near = np.array([20.0, 52.0, 16.0, 16.0])  # on the 3 m side, 3 m nearer
+    assert DEPTH_GROWTH_M == 0.1
+    taken = None
+    for k in range(1, 40):
+        params = crop_params(tracker._state, net.search_factor, net.search_size)
+        net.answer = xywh_to_cxcywh(box_to_crop(near, params)) / net.search_size
+        tracker.track(frame)  # the box moves there (a window never holds), the depth does not
+        if tracker._target_depth != pytest.approx(6.1):
+            taken = k
+            break
+    # a new depth is taken once 0.45 + 0.1 k >= 3.0: on the 26th frame (k counts from 1)
+    assert taken == 26 and tracker._target_depth == pytest.approx(3.1)
+    with pytest.raises(ValueError, match="depth_window_m"):
+        NetTracker(net, enc, depth_window_m=-1.0)
+    with pytest.raises(ValueError, match="depth_window_m"):
+        TrackConfig(depth_window_m=float("nan"))
+    assert track_options(TrackConfig(depth_window_m=1.0))["depth_window_m"] == 1.0

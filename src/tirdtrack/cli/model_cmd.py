@@ -56,7 +56,7 @@ def add_parser(
         default=[],
         metavar="track.KEY=VALUE",
         help="tracker setting the exported model carries (chosen on the val suite), e.g. "
-        "track.depth_gate_m=0.5; repeatable",
+        "track.depth_window_m=1.0; repeatable",
     )
     return p
 

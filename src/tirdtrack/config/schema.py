@@ -213,9 +213,10 @@ class TrackConfig:
         window_influence: how much of that prior: the heat map is weighted by
             ``(1 - w) + w * hann`` (SiamFC/pysot's ``window_influence``); 1 = the full window
             (OSTrack), 0 = none. Tune on the val suite.
-        depth_gate_m: hold the state when the new box's target depth differs from the followed
-            one by more than this (m; plus 0.1 m per frame since it was last confirmed), e.g. a
-            person of the same temperature crossing in front; 0 = off. Needs depth frames.
+        depth_window_m: centre-head models: follow the target's depth and weight each heat-map
+            cell by the share of its LiDAR returns within this many metres of it (floor 0.3), a
+            depth prior beside the Hanning one against same-temperature people crossing; 0 =
+            off. Needs depth frames and a camera.
     """
 
     update_interval: int = 200
@@ -226,11 +227,11 @@ class TrackConfig:
     clip_margin_px: float = 10.0
     window: bool = True
     window_influence: float = 1.0
-    depth_gate_m: float = 0.0
+    depth_window_m: float = 0.0
 
     def __post_init__(self) -> None:
-        if not self.depth_gate_m >= 0.0:
-            raise ValueError(f"track.depth_gate_m must be >= 0, got {self.depth_gate_m}")
+        if not self.depth_window_m >= 0.0:
+            raise ValueError(f"track.depth_window_m must be >= 0, got {self.depth_window_m}")
         if not 0.0 <= self.window_influence <= 1.0:
             raise ValueError(
                 f"track.window_influence must be in [0, 1], got {self.window_influence}"

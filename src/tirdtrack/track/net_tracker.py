@@ -10,14 +10,14 @@ new box. Lost handling: when the score falls below ``lost_threshold`` the state 
 confident box, the reported score is the low network score, and the search factor grows by
 ``widen_factor`` per lost frame (up to ``max_search_factor``) until the target is found again.
 
-Depth gate (``depth_gate_m`` > 0; any model, since the runner always loads depth for the range):
-the target's depth is followed from frame to frame (``localize`` with the last depth as its prior,
-so a nearer occluder's mode is not taken for it). A new box whose depth lies further than
-``depth_gate_m`` plus ``DEPTH_GATE_GROWTH_M`` per frame since the last confirmed depth from the
-target's counts as lost like a low score: the state is held and the reported score is capped at
-``lost_threshold``. A person of the same temperature crossing in front is then rejected by range,
-which appearance alone cannot do. Boxes without depth support are accepted and leave the depth as
-it was.
+Depth window (``depth_window_m`` > 0; centre-head models): the target's depth is followed from
+frame to frame (``localize`` on each chosen box, with the last depth as its prior, so a nearer
+occluder's mode is not taken for it; a new depth is taken only within ``depth_window_m`` plus
+``DEPTH_GROWTH_M`` per frame since the last one). Every heat-map cell is weighted, on top of the
+Hanning window, by ``DEPTH_WINDOW_FLOOR + (1 - floor) * share``, where ``share`` is the fraction of
+the cell's LiDAR returns within that tolerance of the target's surface (cells without returns: 1).
+A person of the same temperature crossing in front, or a wall, then loses the arg-max to the
+target wherever the heat map alone hesitates; nothing is held or rejected outright.
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ from tirdtrack.core.crop import (
     CropParams,
     box_from_crop,
     clip_box_margin,
+    crop_image,
     crop_mask,
     crop_modalities,
     crop_params,
@@ -43,11 +44,15 @@ from tirdtrack.core.sequence import Frame
 from .base import Tracker
 from .localize import localize
 
-__all__ = ["DEPTH_GATE_GROWTH_M", "NetTracker"]
+__all__ = ["DEPTH_GROWTH_M", "DEPTH_WINDOW_FLOOR", "NetTracker"]
 
-#: depth-gate tolerance growth per frame without a confirmed depth: a walking person covers up to
-#: about 2.5 m/s, i.e. 0.1 m per frame at 25 fps
-DEPTH_GATE_GROWTH_M = 0.1
+#: depth-window tolerance growth per frame without a confirmed depth: a walking person covers up
+#: to about 2.5 m/s, i.e. 0.1 m per frame at 25 fps
+DEPTH_GROWTH_M = 0.1
+#: depth window: weight of a heat-map cell none of whose returns are at the target's depth
+DEPTH_WINDOW_FLOOR = 0.3
+#: localize's default body half-depth: followed depths are body centres, crops show surfaces
+_BODY_HALF_DEPTH_M = 0.10
 
 
 class NetTracker(Tracker):
@@ -71,9 +76,9 @@ class NetTracker(Tracker):
             previous position wins). The reported score stays the unweighted peak.
         window_influence: the share of the window in the weights, ``(1 - w) + w * hann``
             (1 = the full window, 0 = a flat one); in [0, 1].
-        depth_gate_m: reject a box whose target depth differs from the followed one by more than
-            this (plus :data:`DEPTH_GATE_GROWTH_M` per frame since it was last confirmed);
-            0 = off. Needs depth in the frames and a camera in the sequence meta.
+        depth_window_m: centre-head networks only: weight the heat map by how much of each
+            cell's depth lies within this many metres of the followed target depth (see the
+            module text); 0 = off. Needs depth in the frames and a camera in the sequence meta.
         rgb_source: where an RGB stream's image comes from: ``"rgb"`` (the frame's visible
             image) or ``"tir"`` (the thermal frame as 8-bit grey in all three channels, as the
             paper ran its RGB-D baselines on TIR-D data; ``core.modality.tir_as_rgb8``).
@@ -94,7 +99,7 @@ class NetTracker(Tracker):
         clip_margin_px: float = 10.0,
         window: bool = True,
         window_influence: float = 1.0,
-        depth_gate_m: float = 0.0,
+        depth_window_m: float = 0.0,
         rgb_source: str = "rgb",
     ) -> None:
         super().__init__()
@@ -119,13 +124,12 @@ class NetTracker(Tracker):
         side = int(net.search_size) // 16
         hann = torch.hann_window(side + 2, periodic=False, dtype=torch.float32)[1:-1]
         weights = (1.0 - window_influence) + window_influence * (hann[:, None] * hann[None, :])
-        use_window = (
-            window and window_influence > 0 and bool(getattr(net, "has_center_head", False))
-        )
+        self._center_head = bool(getattr(net, "has_center_head", False))
+        use_window = window and window_influence > 0 and self._center_head
         self._window = weights.to(self.device) if use_window else None
-        if not float(depth_gate_m) >= 0.0:
-            raise ValueError(f"net tracker: depth_gate_m must be >= 0, got {depth_gate_m}")
-        self.depth_gate_m = float(depth_gate_m)
+        if not float(depth_window_m) >= 0.0:
+            raise ValueError(f"net tracker: depth_window_m must be >= 0, got {depth_window_m}")
+        self.depth_window_m = float(depth_window_m)
         #: followed target depth (m, body centre) and frames since it was last confirmed
         self._target_depth: float | None = None
         self._depth_age = 0
@@ -172,8 +176,8 @@ class NetTracker(Tracker):
         self._frame_id = 0
         self._lost = 0
         self._target_depth, self._depth_age = None, 0
-        if self.depth_gate_m > 0:
-            self._depth_check(frame, box_xywh)
+        if self.depth_window_m > 0:
+            self._follow(frame, box_xywh)
 
     @property
     def search_factor(self) -> float:
@@ -186,9 +190,14 @@ class NetTracker(Tracker):
         width, height = self.image_size
         params = crop_params(self._state, self.search_factor, self.net.search_size)
         search, mask = self._inputs(frame, params)
+        window = self._window
+        if self._center_head and self.depth_window_m > 0:
+            weights = self._depth_weights(frame, params)
+            if weights is not None:
+                window = weights if window is None else window * weights
         t0 = time.perf_counter()
-        if self._window is not None:
-            out = self.net.forward_search(self._cache, search, mask, window=self._window)
+        if window is not None:
+            out = self.net.forward_search(self._cache, search, mask, window=window)
         else:
             out = self.net.forward_search(self._cache, search, mask)
         box_norm = out["boxes"][0].detach().float().cpu().numpy()
@@ -206,12 +215,10 @@ class NetTracker(Tracker):
             self._lost += 1
             self._depth_age += 1
             return self._state.copy(), score
-        if self.depth_gate_m > 0 and not self._depth_check(frame, box):
-            # the box is on something at another range (a crossing person, a wall): hold
-            self._lost += 1
-            return self._state.copy(), min(score, self.lost_threshold)
         self._lost = 0
         self._state = box
+        if self.depth_window_m > 0:
+            self._follow(frame, box)
         if (
             self.net.num_templates > 1
             and self.update_interval > 0
@@ -223,21 +230,35 @@ class NetTracker(Tracker):
             self._cache = self.net.update_template(self._cache, 1, template, tmask)
         return box.copy(), score
 
-    def _depth_check(self, frame: Frame, box: np.ndarray) -> bool:
-        """Whether ``box``'s target depth agrees with the followed one; updates it if so."""
+    def _follow(self, frame: Frame, box: np.ndarray) -> None:
+        """Update the followed target depth from the chosen box when it agrees."""
         if frame.depth_m is None or self.camera is None:
-            return True
+            return
         loc = localize(box, frame.depth_m, self.camera, prior_depth_m=self._target_depth)
-        if not loc.valid:
+        tol = self.depth_window_m + DEPTH_GROWTH_M * self._depth_age
+        if loc.valid and (
+            self._target_depth is None or abs(loc.depth_m - self._target_depth) <= tol
+        ):
+            self._target_depth, self._depth_age = loc.depth_m, 1
+        else:
             self._depth_age += 1
-            return True
-        if self._target_depth is not None:
-            tol = self.depth_gate_m + DEPTH_GATE_GROWTH_M * self._depth_age
-            if abs(loc.depth_m - self._target_depth) > tol:
-                self._depth_age += 1
-                return False
-        self._target_depth, self._depth_age = loc.depth_m, 1
-        return True
+
+    def _depth_weights(self, frame: Frame, params: CropParams) -> torch.Tensor | None:
+        """Per heat-map cell: ``floor + (1 - floor) * share of its depth at the target's``."""
+        if frame.depth_m is None or self._target_depth is None:
+            return None
+        size = int(self.net.search_size)
+        side = size // 16
+        crop = crop_image(frame.depth_m, params, 0.0, "nearest")[: side * 16, : side * 16]
+        cells = crop.reshape(side, 16, side, 16)
+        valid = cells > 0
+        tol = self.depth_window_m + DEPTH_GROWTH_M * self._depth_age
+        surface = self._target_depth - _BODY_HALF_DEPTH_M
+        near = valid & (np.abs(cells - surface) <= tol)
+        n_valid = valid.sum(axis=(1, 3))
+        share = np.where(n_valid > 0, near.sum(axis=(1, 3)) / np.maximum(n_valid, 1), 1.0)
+        weights = DEPTH_WINDOW_FLOOR + (1.0 - DEPTH_WINDOW_FLOOR) * share
+        return torch.from_numpy(weights.astype(np.float32)).to(self.device)
 
     def _margin(self) -> float:
         # STARK's 10 px margin is meant for large images; never more than a quarter of a small

@@ -39,7 +39,7 @@ def track_options(track_cfg: Any) -> dict[str, Any]:
         "clip_margin_px",
         "window",
         "window_influence",
-        "depth_gate_m",
+        "depth_window_m",
     )
     return {k: getattr(track_cfg, k) for k in keys}
 
