@@ -344,3 +344,27 @@ def test_followed_depth_ignores_boxes_at_another_range_until_the_tolerance_grows
     with pytest.raises(ValueError, match="depth_window_m"):
         TrackConfig(depth_window_m=float("nan"))
     assert track_options(TrackConfig(depth_window_m=1.0))["depth_window_m"] == 1.0
+
+
+def test_reported_range_follows_the_target_depth_not_the_nearest_surface() -> None:
+    from tirdtrack.track.localize import localize
+
+    enc = InputEncoding(tir_min=6500.0, tir_max=8500.0)
+    frame = _two_range_frame()
+    meta = blob_meta("two", 2)
+    straddle = np.array([40.0, 20.0, 16.0, 14.0])  # half on the 3 m side, half on the 6 m side
+    nearest = localize(straddle, frame.depth_m, meta.camera)
+    behind = localize(straddle, frame.depth_m, meta.camera, prior_depth_m=6.1)
+    assert nearest.depth_m == pytest.approx(3.1) and behind.depth_m == pytest.approx(6.1)
+    ranges = {}
+    for d in (0.0, 1.0):
+        net = OracleNet()
+        tracker = NetTracker(net, enc, clip_margin_px=0.0, depth_window_m=d)
+        tracker.initialize(frame, np.array([56.0, 20.0, 16.0, 14.0]), meta)  # at 6 m
+        params = crop_params(tracker._state, net.search_factor, net.search_size)
+        net.answer = xywh_to_cxcywh(box_to_crop(straddle, params)) / net.search_size
+        ranges[d] = tracker.track(frame).range_m
+    # without a followed depth the range is the nearer surface's (an occluder's); with it, the
+    # target's behind it
+    assert ranges[0.0] == pytest.approx(nearest.range_m)
+    assert ranges[1.0] == pytest.approx(behind.range_m)

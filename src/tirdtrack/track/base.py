@@ -17,7 +17,7 @@ import numpy as np
 from tirdtrack.core.camera import PinholeCamera
 from tirdtrack.core.sequence import Frame, SequenceMeta
 
-from .localize import localize
+from .localize import Localization, localize
 
 __all__ = ["TrackResult", "Tracker"]
 
@@ -99,10 +99,18 @@ class Tracker(ABC):
     def _result(self, frame: Frame, box: np.ndarray, score: float) -> TrackResult:
         rng = bearing = math.nan
         if frame.depth_m is not None and self.camera is not None:
-            loc = localize(box, frame.depth_m, self.camera)
+            loc = self._localize(frame, box)
             if loc.valid:
                 rng, bearing = float(loc.range_m), float(loc.bearing_rad)
         return TrackResult(box.copy(), score, rng, bearing)
+
+    def _localize(self, frame: Frame, box: np.ndarray) -> Localization:
+        """Range and bearing of ``box`` (frames with depth, sequences with a camera only).
+
+        Trackers that follow the target's depth override this to pass it as the prior.
+        """
+        assert frame.depth_m is not None and self.camera is not None
+        return localize(box, frame.depth_m, self.camera)
 
     @abstractmethod
     def _initialize(self, frame: Frame, box_xywh: np.ndarray) -> None:

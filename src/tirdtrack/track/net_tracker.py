@@ -42,7 +42,7 @@ from tirdtrack.core.modality import InputEncoding, encode, tir_as_rgb8
 from tirdtrack.core.sequence import Frame
 
 from .base import Tracker
-from .localize import localize
+from .localize import Localization, localize
 
 __all__ = ["DEPTH_GROWTH_M", "DEPTH_WINDOW_FLOOR", "NetTracker"]
 
@@ -133,6 +133,8 @@ class NetTracker(Tracker):
         #: followed target depth (m, body centre) and frames since it was last confirmed
         self._target_depth: float | None = None
         self._depth_age = 0
+        #: (frame index, box, localisation) of the last followed box, reused for the range
+        self._loc_cache: tuple[int, np.ndarray, Localization] | None = None
         self._state = np.zeros(4)
         self._cache: Any = None
         self._frame_id = 0
@@ -175,7 +177,7 @@ class NetTracker(Tracker):
         self._state = box_xywh.copy()
         self._frame_id = 0
         self._lost = 0
-        self._target_depth, self._depth_age = None, 0
+        self._target_depth, self._depth_age, self._loc_cache = None, 0, None
         if self.depth_window_m > 0:
             self._follow(frame, box_xywh)
 
@@ -235,6 +237,7 @@ class NetTracker(Tracker):
         if frame.depth_m is None or self.camera is None:
             return
         loc = localize(box, frame.depth_m, self.camera, prior_depth_m=self._target_depth)
+        self._loc_cache = (frame.index, box.copy(), loc)
         tol = self.depth_window_m + DEPTH_GROWTH_M * self._depth_age
         if loc.valid and (
             self._target_depth is None or abs(loc.depth_m - self._target_depth) <= tol
@@ -242,6 +245,15 @@ class NetTracker(Tracker):
             self._target_depth, self._depth_age = loc.depth_m, 1
         else:
             self._depth_age += 1
+
+    def _localize(self, frame: Frame, box: np.ndarray) -> Localization:
+        # the reported range comes from the followed depth's mode, not the nearest one, so an
+        # occluder passing in front of the target does not take over the follower's range
+        cached = self._loc_cache
+        if cached is not None and cached[0] == frame.index and np.array_equal(cached[1], box):
+            return cached[2]
+        assert frame.depth_m is not None and self.camera is not None
+        return localize(box, frame.depth_m, self.camera, prior_depth_m=self._target_depth)
 
     def _depth_weights(self, frame: Frame, params: CropParams) -> torch.Tensor | None:
         """Per heat-map cell: ``floor + (1 - floor) * share of its depth at the target's``."""
