@@ -54,6 +54,16 @@ class StubNet(torch.nn.Module):
         return {"boxes": torch.tensor([[0.5, 0.5, 0.2, 0.4]]), "score_logits": torch.tensor([3.0])}
 
 
+class StubCenterNet(StubNet):
+    """A centre-head stub: takes the tracker's window (Hanning × depth) like the real head."""
+
+    has_center_head = True
+    num_templates = 1
+
+    def forward_search(self, cache, search, mask=None, window=None):
+        return super().forward_search(cache, search, mask)
+
+
 def make_sequence(root: Path, n: int) -> Path:
     rng = np.random.default_rng(0)
     yy, xx = np.mgrid[0:H, 0:W]
@@ -127,6 +137,11 @@ def main() -> None:
         for label, zt, xs in (("paper 128/320", 128, 320), ("fast 64/160", 64, 160)):
             tracker = NetTracker(StubNet(zt, xs), enc, "cpu", update_interval=10)
             rows.append((f"net tracker, stub network, crops {label}", best(tracker, seq, args)))
+        for label, depth_window in (("off", 0.0), ("1 m", 1.0)):
+            tracker = NetTracker(StubCenterNet(64, 160), enc, "cpu", depth_window_m=depth_window)
+            rows.append(
+                (f"centre-head stub 64/160, depth window {label}", best(tracker, seq, args))
+            )
         rows.append(("HotBlob (whole tracker, no network)", best(HotBlob(), seq, args)))
         if args.model_config:
             from tirdtrack.config import load_config

@@ -368,3 +368,20 @@ def test_reported_range_follows_the_target_depth_not_the_nearest_surface() -> No
     # target's behind it
     assert ranges[0.0] == pytest.approx(nearest.range_m)
     assert ranges[1.0] == pytest.approx(behind.range_m)
+
+
+def test_depth_window_reuses_the_depth_streams_crop_and_gets_the_same_weights() -> None:
+    torch.manual_seed(0)
+    cfg = tiny_config(head=HeadConfig(channels=16, type="center"), num_templates=1)
+    tracker = NetTracker(build_model(cfg), cfg.encoding, "cpu", depth_window_m=1.0)
+    seq = blob_sequence(3)
+    tracker.initialize(seq.frame(0), seq.gt_xywh[0], seq.meta)
+    tracker.track(seq.frame(1))
+    params, crops = tracker._crops
+    assert params is not None and "depth" in crops  # the TIR-D model cropped depth itself
+    reused = tracker._depth_weights(seq.frame(1), params)
+    tracker._crops = (None, {})
+    fresh = tracker._depth_weights(seq.frame(1), params)
+    assert reused is not None and fresh is not None
+    torch.testing.assert_close(reused, fresh)
+    assert float(fresh.min()) >= DEPTH_WINDOW_FLOOR and float(fresh.max()) <= 1.0

@@ -135,6 +135,7 @@ class NetTracker(Tracker):
         self._depth_age = 0
         #: (frame index, box, localisation) of the last followed box, reused for the range
         self._loc_cache: tuple[int, np.ndarray, Localization] | None = None
+        self._crops: tuple[CropParams | None, dict[str, np.ndarray]] = (None, {})
         self._state = np.zeros(4)
         self._cache: Any = None
         self._frame_id = 0
@@ -157,6 +158,8 @@ class NetTracker(Tracker):
             for m, src in self._sources.items()
         }
         crops = crop_modalities(images, params)
+        #: the last search crops, reused by the depth window (same geometry)
+        self._crops = (params, crops)
         tir_enc = self.meta.tir if self.meta is not None else None
         tensors = {m: encode(m, crops[m], self.encoding, tir_enc).to(self.device) for m in images}
         width, height = self.image_size
@@ -261,7 +264,11 @@ class NetTracker(Tracker):
             return None
         size = int(self.net.search_size)
         side = size // 16
-        crop = crop_image(frame.depth_m, params, 0.0, "nearest")[: side * 16, : side * 16]
+        last_params, crops = self._crops
+        crop = crops.get("depth") if last_params == params else None
+        if crop is None:  # a model without a depth stream: crop it here, as the stream would
+            crop = crop_image(frame.depth_m, params, 0.0, "nearest")
+        crop = crop[: side * 16, : side * 16]
         cells = crop.reshape(side, 16, side, 16)
         valid = cells > 0
         tol = self.depth_window_m + DEPTH_GROWTH_M * self._depth_age
