@@ -385,3 +385,14 @@ def test_depth_window_reuses_the_depth_streams_crop_and_gets_the_same_weights() 
     assert reused is not None and fresh is not None
     torch.testing.assert_close(reused, fresh)
     assert float(fresh.min()) >= DEPTH_WINDOW_FLOOR and float(fresh.max()) <= 1.0
+
+
+def test_every_track_config_field_is_a_net_tracker_argument() -> None:
+    import dataclasses
+    import inspect
+
+    params = inspect.signature(NetTracker.__init__).parameters
+    opts = track_options(TrackConfig())
+    assert set(opts) == {f.name for f in dataclasses.fields(TrackConfig)}
+    assert set(opts) <= set(params)
+    assert all(params[k].default == v for k, v in opts.items())

@@ -235,3 +235,26 @@ def test_best_checkpoint_is_the_best_validation(  # type: ignore[no-untyped-def]
     off = load_config(CONFIGS / "stark_t_fast.yaml", [*over, "train.keep_best=false"])
     res2 = train(off, out=tmp_path / "runs2", base_dir=tmp_path, sim_generator=sim_generator)
     assert not (res2.run_dir / "best.pt").exists()
+
+
+def test_a_failing_validation_keeps_the_epoch_and_resume_finishes(  # type: ignore[no-untyped-def]
+    tmp_path: Path, tiny, sim_generator, monkeypatch
+) -> None:
+    from tirdtrack.train.trainer import Trainer
+
+    def broken(self):  # type: ignore[no-untyped-def]
+        raise RuntimeError("validation tracker broke")
+
+    monkeypatch.setattr(Trainer, "validate_ao", broken)
+    over = [*tiny, "train.epochs=2", "train.val_every=2", "train.checkpoint_every=0"]
+    cfg = load_config(CONFIGS / "stark_t_fast.yaml", over)
+    with pytest.raises(RuntimeError, match="validation tracker broke"):
+        train(cfg, out=tmp_path / "runs", base_dir=tmp_path, sim_generator=sim_generator)
+    run = tmp_path / "runs" / "stark_t_fast-001"
+    kept = latest_checkpoint(run)
+    assert kept is not None and kept.name == "epoch_0002.pt"  # checkpoint_every=0 saved none
+    assert not (run / "final.pt").exists()
+    monkeypatch.setattr(Trainer, "validate_ao", lambda self: {"val/ao": 0.5})
+    res = train(None, resume=run, base_dir=tmp_path, sim_generator=sim_generator)
+    assert res.epochs_done == 2 and res.final_checkpoint is not None
+    torch.testing.assert_close(_params(res.final_checkpoint), _params(kept))

@@ -8,7 +8,7 @@ from a spec to constructor arguments. The registry is filled here, explicitly.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -29,19 +29,9 @@ class TrackerSpec:
 
 
 def track_options(track_cfg: Any) -> dict[str, Any]:
-    """The ``NetTracker`` keyword options a :class:`~tirdtrack.config.TrackConfig` sets."""
-    keys = (
-        "update_interval",
-        "update_threshold",
-        "lost_threshold",
-        "widen_factor",
-        "max_search_factor",
-        "clip_margin_px",
-        "window",
-        "window_influence",
-        "depth_window_m",
-    )
-    return {k: getattr(track_cfg, k) for k in keys}
+    """The ``NetTracker`` keyword options a :class:`~tirdtrack.config.TrackConfig` sets: every
+    field of the section (each is a ``NetTracker`` argument of the same name)."""
+    return {f.name: getattr(track_cfg, f.name) for f in fields(track_cfg)}
 
 
 def _identity(spec: TrackerSpec) -> Tracker:

@@ -487,9 +487,15 @@ class Trainer:
                 if self.val_set is not None and (
                     (every > 0 and self.epoch % every == 0) or self.epoch == self.tcfg.epochs
                 ):
-                    row.update(self.validate())
-                    if self.tcfg.val_ao:
-                        row.update(self.validate_ao())
+                    try:
+                        row.update(self.validate())
+                        if self.tcfg.val_ao:
+                            row.update(self.validate_ao())
+                    except BaseException:
+                        # a failing (or interrupted) validation must not cost the epoch just
+                        # trained: keep it, so --resume goes on from here (without its scores)
+                        self.save(ckpt_dir / f"epoch_{self.epoch:04d}.pt")
+                        raise
                 best = self._is_best(row)
                 self.history.append(row)
                 if best:
