@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Reproduce the shipped fast-family models and the numbers in docs/results.md (2-core CPU; the
 # schedule is in configs/train/base_fast.yaml, seeds in the configs). Plain tirdtrack commands.
-#   bash experiments/fast_recipe.sh            # everything, ~4.5 h on the 2-core CPU
+#   bash experiments/fast_recipe.sh            # everything, ~6 h on the 2-core CPU
 # Jobs marked "side by side" each run on one torch thread, so two of them fill the two cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -38,16 +38,14 @@ $T train configs/train/stark_d_fast.yaml --out "$RUNS" --init "thermal:$P1/final
     --set train.num_threads=1 --set name=rgbd_fast_eq ) &
 wait
 
-# Ship: safetensors + config JSON (src/tirdtrack/assets, used by `tirdtrack demo`).
-$T model export "$(last tird_fast)/final.pt" src/tirdtrack/assets/tird_fast.safetensors
-$T model export "$(last stark_t_fast_equal)/final.pt" src/tirdtrack/assets/stark_t_fast.safetensors
-
-# Simulated test suite (seed 0; never used for training or selection) and the comparison.
+# Simulated test suite (seed 0; never used for training or selection) and Table I at the equal
+# budget of 30 epochs x 2048 pairs (the run checkpoints themselves; the shipped models are the
+# stage-3 ones at the end of this file).
 [ -f cache/sim/test/list.txt ] || $T simulate --suite test --seed 0 --sequences 18 --frames 250 \
     --out cache/sim/test
 R=results/fast
-$T track --model src/tirdtrack/assets/tird_fast.safetensors --dataset cache/sim/test --out $R/tird_fast
-$T track --model src/tirdtrack/assets/stark_t_fast.safetensors --dataset cache/sim/test --out $R/stark_t_fast
+$T track --model "$(last tird_fast)/final.pt" --dataset cache/sim/test --out $R/tird_fast
+$T track --model "$(last stark_t_fast_equal)/final.pt" --dataset cache/sim/test --out $R/stark_t_fast
 $T track --model "$(last stark_d_fast_eq)/final.pt" --dataset cache/sim/test --out $R/stark_d_fast
 $T track --model "$(last rgbd_fast_eq)/final.pt" --opt rgb_source=tir --dataset cache/sim/test \
     --out $R/rgbd_fast
@@ -61,18 +59,12 @@ $T eval "TIR-D=$R/tird_fast" "STARK-T=$R/stark_t_fast" "STARK-D=$R/stark_d_fast"
 # four lightings; RGB-D reads the visible image, TIR-D the thermal one.
 for L in lit dim dark backlit; do
     D=cache/sim/test_$L
-    [ -f $D/list.txt ] || $T simulate --suite test --seed 0 --sequences 9 --frames 250 --rgb $L \
+    [ -f $D/list.txt ] || $T simulate --suite test --seed 0 --sequences 9 --frames 150 --rgb $L \
         --out $D
     $T track --model "$(last rgbd_fast_eq)/final.pt" --dataset $D --out $R/dark/rgbd_$L
-    $T track --model src/tirdtrack/assets/tird_fast.safetensors --dataset $D --out $R/dark/tird_$L
+    $T track --model "$(last tird_fast)/final.pt" --dataset $D --out $R/dark/tird_$L
     $T eval "RGB-D=$R/dark/rgbd_$L" "TIR-D=$R/dark/tird_$L" --dataset $D --out $R/dark/report_$L
 done
-
-# Real thermal check: RGBT234 "diamond" (thermal frames only; no depth exists for it).
-D=../shared/data/rgbt234_diamond
-$T track --model src/tirdtrack/assets/stark_t_fast.safetensors --dataset $D --out $R/rgbt_stark_t
-$T track --tracker hotblob --dataset $D --out $R/rgbt_hotblob
-$T eval "STARK-T=$R/rgbt_stark_t" "HotBlob=$R/rgbt_hotblob" --dataset $D --out $R/rgbt_report
 
 python3 -c "import pathlib; [print(p) for p in sorted(pathlib.Path('$R').rglob('report*/report.md'))]"
 
@@ -110,3 +102,67 @@ done
 $T eval "TIR-D thermal k0.1=$R/tird_fast" "TIR-D RGB transfer=$R/tird_rgb_transfer" \
     "TIR-D thermal k0=$R/tird_k0" "${A[@]}" "STARK-T=$R/stark_t_fast" \
     --dataset cache/sim/test --out $R/report_abl
+
+# Selection on the whole val suite (18 sequences; the test suite plays no part): every phase-2
+# variant, then the tracker settings on the winner (window influence; depth window).
+V=results/val
+for n in tird_fast tird_fast_k1 tird_fast_k001 tird_fast_k0 tird_fast_depthfresh \
+    tird_fast_replicate tird_fast_nfus1 tird_fast_nfus4; do
+    $T track --model "$(last $n)/final.pt" --dataset cache/sim/val --out $V/$n
+done
+K0="$(last tird_fast_k0)/final.pt"
+$T track --model "$K0" --opt window_influence=0.5 --dataset cache/sim/val --out $V/tird_fast_k0_wi0.5
+$T track --model "$K0" --opt window_influence=0 --dataset cache/sim/val --out $V/tird_fast_k0_wi0
+$T track --model "$K0" --opt depth_window_m=1.0 --dataset cache/sim/val --out $V/tird_fast_k0_dw1.0
+
+# Stage 3, more scenes: the val winner (k = 0) and the baselines continued for 10 epochs on a
+# 72-sequence train suite (its first 18 are the old suite), all with the same schedule.
+[ -f cache/sim/train72/list.txt ] || $T simulate --suite train --sequences 72 --out cache/sim/train72
+$T train configs/train/tird_fast_more.yaml --out "$RUNS" --init "ckpt:$K0" &
+$T train configs/train/stark_t_fast_more.yaml --out "$RUNS" \
+    --init "ckpt:$(last stark_t_fast_equal)/final.pt" &
+wait
+$T train configs/train/stark_d_fast_more.yaml --out "$RUNS" --init "ckpt:$(last stark_d_fast_eq)/final.pt"
+for n in tird_fast_more stark_t_fast_more; do
+    $T track --model "$(last $n)/final.pt" --dataset cache/sim/val --out $V/$n
+    $T track --model "$(last $n)/final.pt" --opt depth_window_m=1.0 --dataset cache/sim/val \
+        --out $V/${n}_dw1.0
+done
+$T eval "TIR-D k 0.1=$V/tird_fast" "TIR-D k 0=$V/tird_fast_k0" "TIR-D k 0 + dw=$V/tird_fast_k0_dw1.0" \
+    "TIR-D stage 3=$V/tird_fast_more" "TIR-D stage 3 + dw=$V/tird_fast_more_dw1.0" \
+    "STARK-T stage 3=$V/stark_t_fast_more" "STARK-T stage 3 + dw=$V/stark_t_fast_more_dw1.0" \
+    --dataset cache/sim/val --out $V/report_select
+
+# Ship the val winner (stage-3 TIR-D with the 1 m depth window), the stage-3 STARK-T (TIR-D's
+# thermal-only twin at the same budget) and TIR-D's phase-1 STARK-T: safetensors + config JSON
+# in src/tirdtrack/assets (used by `tirdtrack demo`).
+A=src/tirdtrack/assets
+$T model export "$(last tird_fast_more)/final.pt" $A/tird_fast.safetensors --set track.depth_window_m=1.0
+$T model export "$(last stark_t_fast_more)/final.pt" $A/stark_t_fast.safetensors
+$T model export "$P1/final.pt" $A/stark_t_fast_phase1.safetensors
+
+# The shipped models on the test suite, with and without the depth window, and in the dark.
+S=results/shipped
+$T track --model $A/tird_fast.safetensors --dataset cache/sim/test --out $S/tird_fast
+$T track --model $A/tird_fast.safetensors --opt depth_window_m=0 --dataset cache/sim/test --out $S/tird_fast_nodw
+$T track --model "$K0" --opt depth_window_m=1.0 --dataset cache/sim/test --out $S/tird_k0_dw
+$T track --model $A/stark_t_fast.safetensors --dataset cache/sim/test --out $S/stark_t_fast
+$T track --model $A/stark_t_fast.safetensors --opt depth_window_m=1.0 --dataset cache/sim/test \
+    --out $S/stark_t_fast_dw
+$T track --model "$(last stark_d_fast_more)/final.pt" --dataset cache/sim/test --out $S/stark_d_fast
+$T eval "TIR-D + depth window (shipped)=$S/tird_fast" "TIR-D=$S/tird_fast_nodw" \
+    "STARK-T + depth window=$S/stark_t_fast_dw" "STARK-T=$S/stark_t_fast" "STARK-D=$S/stark_d_fast" \
+    "TIR-D k 0, 30 epochs + depth window=$S/tird_k0_dw" "HotBlob=$R/hotblob" \
+    --dataset cache/sim/test --out $S/report
+for L in lit dim dark backlit; do
+    $T track --model $A/tird_fast.safetensors --dataset cache/sim/test_$L --out $S/dark/tird_$L
+    $T eval "RGB-D=$R/dark/rgbd_$L" "TIR-D=$S/dark/tird_$L" --dataset cache/sim/test_$L \
+        --out $S/dark/report_$L
+done
+
+# Real thermal check: RGBT234 "diamond" (thermal frames only; no depth exists for it).
+D=../shared/data/rgbt234_diamond
+$T track --model $A/stark_t_fast.safetensors --dataset $D --out $S/rgbt_stark_t
+$T track --tracker hotblob --dataset $D --out $S/rgbt_hotblob
+$T eval "STARK-T=$S/rgbt_stark_t" "HotBlob=$S/rgbt_hotblob" --dataset $D --out $S/rgbt_report
+python3 -c "import pathlib; [print(p) for p in sorted(pathlib.Path('$S').rglob('report*/report.md'))]"

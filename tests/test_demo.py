@@ -12,7 +12,7 @@ from tirdtrack.io.results import read_results
 
 def test_models_are_shipped() -> None:
     # The README's main command depends on these files (exported safetensors + config JSON).
-    for name in ("tird_fast", "stark_t_fast"):
+    for name in ("tird_fast", "stark_t_fast", "stark_t_fast_phase1"):
         path = shipped_model(name)
         assert path is not None, f"tirdtrack/assets/{name}.safetensors is missing"
         assert path.with_suffix(".json").is_file()
