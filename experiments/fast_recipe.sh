@@ -75,6 +75,12 @@ $T train configs/train/tird_fast.yaml --out "$RUNS" --init "thermal:$P1/final.pt
     --set train.backbone_lr_mult=0.0 --set train.val_every=12 --set name=tird_fast_k0 &
 wait
 $T track --model "$(last tird_rgb_transfer_fast)/final.pt" --dataset cache/sim/test --out $R/tird_rgb_transfer
+# RGB transfer at Table I's budget: its RGB phase 1 had 12 epochs, so 6 more (12 + 12 + 6 = 30)
+$T train configs/train/tird_rgb_transfer_fast.yaml --out "$RUNS" \
+    --init "ckpt:$(last tird_rgb_transfer_fast)/final.pt" --set train.epochs=6 --set train.val_every=6 \
+    --set train.warmup_epochs=1 --set train.num_threads=2 --set name=tird_rgb_transfer_fast_eq
+$T track --model "$(last tird_rgb_transfer_fast_eq)/final.pt" --dataset cache/sim/test \
+    --out $R/tird_rgb_transfer_eq
 $T track --model "$(last tird_fast_k0)/final.pt" --dataset cache/sim/test --out $R/tird_k0
 # The other ablations, each the phase-2 run above with one setting changed, two side by side:
 # k = 1 and k = 0.01; the depth stream built fresh (only the TIR stream from the thermal model);
