@@ -178,6 +178,19 @@ def test_registry_errors(tmp_path: Path) -> None:
         build_tracker(TrackerSpec("net"))
     with pytest.raises(ValueError, match="bad options"):
         build_tracker(TrackerSpec("hotblob", options={"colour": 1}))
+    # track settings given as options are checked by the schema, and the message names them
+    cfg = tiny_config()
+    path = save_checkpoint(tmp_path / "tiny.pt", build_model(cfg), cfg, {})
+    with pytest.raises(ValueError, match="depth_window_m: expected a float, got 'abc'"):
+        build_tracker(TrackerSpec("net", path, options={"depth_window_m": "abc"}))
+    with pytest.raises(ValueError, match=r"window_influence must be in \[0, 1\]"):
+        build_tracker(TrackerSpec("net", path, options={"window_influence": 3}))
+    with pytest.raises(ValueError, match="bad options"):
+        build_tracker(TrackerSpec("net", path, options={"bogus": 1}))
+    tracker = build_tracker(
+        TrackerSpec("net", path, options={"depth_window_m": 2, "rgb_source": "rgb"})
+    )
+    assert isinstance(tracker, NetTracker) and tracker.depth_window_m == 2.0
 
 
 @pytest.mark.gpu
@@ -396,3 +409,17 @@ def test_every_track_config_field_is_a_net_tracker_argument() -> None:
     assert set(opts) == {f.name for f in dataclasses.fields(TrackConfig)}
     assert set(opts) <= set(params)
     assert all(params[k].default == v for k, v in opts.items())
+
+
+def test_a_depth_map_of_another_size_stops_with_the_frame_and_both_shapes() -> None:
+    enc = InputEncoding(tir_min=6500.0, tir_max=8500.0)
+    good = _two_range_frame()
+    bad = Frame(1, tir=good.tir, depth_m=np.zeros((H // 2, W // 2), np.float32))
+    tracker = NetTracker(OracleNet(), enc, depth_window_m=1.0)
+    box = np.array([24.0, 28.0, 16.0, 16.0])
+    with pytest.raises(ValueError, match=r"frame 1: depth map has shape \(36, 48\).*72 x 96"):
+        tracker.initialize(bad, box, blob_meta("two", 2))
+    tracker.initialize(good, box, blob_meta("two", 2))
+    with pytest.raises(ValueError, match=r"frame 1: depth map has shape \(36, 48\)"):
+        tracker.track(bad)
+    assert tracker.track(Frame(2, tir=good.tir, depth_m=good.depth_m)).box_xywh.shape == (4,)

@@ -81,6 +81,7 @@ class Tracker(ABC):
         if image is None:
             raise ValueError(f"{self.name}: frame {frame.index} carries no image")
         self.image_size = (int(image.shape[1]), int(image.shape[0]))
+        self._check_depth(frame)
         self.meta = meta
         self.camera = meta.camera if meta is not None else None
         self._initialize(frame, box)
@@ -88,6 +89,7 @@ class Tracker(ABC):
 
     def track(self, frame: Frame) -> TrackResult:
         """Track one more frame; see :class:`TrackResult`."""
+        self._check_depth(frame)
         box, score = self._track(frame)
         box = np.asarray(box, dtype=np.float64)
         if not np.all(np.isfinite(box)) or not math.isfinite(score):
@@ -95,6 +97,17 @@ class Tracker(ABC):
                 f"{self.name}: frame {frame.index}: non-finite output {box}, {score}"
             )
         return self._result(frame, box, float(min(max(score, 0.0), 1.0)))
+
+    def _check_depth(self, frame: Frame) -> None:
+        # range, bearing and the net tracker's depth window index depth with image coordinates:
+        # a map of another size would give wrong numbers silently
+        depth = frame.depth_m
+        width, height = self.image_size
+        if depth is not None and depth.shape != (height, width):
+            raise ValueError(
+                f"{self.name}: frame {frame.index}: depth map has shape {depth.shape}, the "
+                f"image is {height} x {width}; depth must be co-registered to the thermal image"
+            )
 
     def _result(self, frame: Frame, box: np.ndarray, score: float) -> TrackResult:
         rng = bearing = math.nan

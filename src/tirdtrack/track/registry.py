@@ -73,8 +73,15 @@ def _net(spec: TrackerSpec) -> Tracker:
         if isinstance(full, Mapping) and isinstance(full.get("track"), Mapping):
             track_cfg = config_from_dict(TrackConfig, full["track"], f"{path} (track config)")
         net, cfg = load_checkpoint(path)
+    # options that are TrackConfig fields go through the schema (typed, range-checked, named in
+    # the message); the others (e.g. rgb_source) go to the constructor as they are
+    fields_ = {f.name for f in fields(TrackConfig)}
+    given = {k: v for k, v in spec.options.items() if k in fields_}
+    if given:
+        merged = {**track_options(track_cfg), **given}
+        track_cfg = config_from_dict(TrackConfig, merged, "tracker options")
     opts = track_options(track_cfg)
-    opts.update(spec.options)
+    opts.update({k: v for k, v in spec.options.items() if k not in fields_})
     return NetTracker(net, cfg.encoding, spec.device, **opts)
 
 
