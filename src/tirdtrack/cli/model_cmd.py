@@ -3,7 +3,12 @@
 * ``info CONFIG.yaml|CKPT`` — modalities, crop geometry, parameter counts per part, size.
 * ``import-stark OFFICIAL.pth.tar OUT.pt`` — an official STARK-S50/ST50/ST101 checkpoint (read
   with the restricted unpickler) → our checkpoint format, usable by ``tirdtrack track --model``.
-* ``export CKPT OUT.safetensors`` — weights as safetensors + ``OUT.json`` (the model config).
+* ``export M OUT.safetensors`` — weights as safetensors + ``OUT.json`` (the model config).
+* ``export M --format onnx OUT.onnx [--quantize dynamic|static --calib DATASET]`` — the template
+  encoder (``OUT.template.onnx``) and the search step (``OUT.onnx``) for ONNX Runtime, with the
+  model and tracker config in ``OUT.json`` and in the files' metadata.
+
+``M`` is a checkpoint (``.pt``) or an exported ``.safetensors`` model (e.g. a shipped one).
 """
 
 from __future__ import annotations
@@ -29,7 +34,9 @@ def add_parser(
             "  info CONFIG.yaml|CKPT               streams, crops, parameters per part, size\n"
             "  import-stark OFFICIAL.pth.tar OUT   official STARK-S50/ST50/ST101 (restricted\n"
             "                                      unpickler) -> checkpoint for track --model\n"
-            "  export CKPT OUT.safetensors         weights + OUT.json (the model config)"
+            "  export M OUT.safetensors            weights + OUT.json (the model config)\n"
+            "  export M --format onnx OUT.onnx     template + search graphs for ONNX Runtime\n"
+            "                                      (+ OUT.template.onnx, OUT.json)"
         ),
     )
     sub = p.add_subparsers(dest="model_action", metavar="ACTION", required=True)
@@ -46,9 +53,32 @@ def add_parser(
     imp = sub.add_parser("import-stark", help="official STARK .pth.tar → tirdtrack checkpoint")
     imp.add_argument("official", type=Path)
     imp.add_argument("out", type=Path)
-    exp = sub.add_parser("export", help="checkpoint → .safetensors + .json config")
-    exp.add_argument("checkpoint", type=Path)
+    exp = sub.add_parser(
+        "export", help="checkpoint / .safetensors → .safetensors or ONNX (+ .json config)"
+    )
+    exp.add_argument("checkpoint", type=Path, help="checkpoint (.pt) or .safetensors model")
     exp.add_argument("out", type=Path)
+    exp.add_argument(
+        "--format",
+        choices=("safetensors", "onnx"),
+        default=None,
+        help="default: from OUT's suffix (.onnx → onnx, else safetensors)",
+    )
+    exp.add_argument(
+        "--quantize",
+        choices=("dynamic", "static"),
+        default=None,
+        help="onnx only: int8 weights (dynamic) or weights + activations (static, needs --calib)",
+    )
+    exp.add_argument(
+        "--calib",
+        type=Path,
+        metavar="DATASET",
+        help="dataset or sequence folder whose frames calibrate --quantize static",
+    )
+    exp.add_argument(
+        "--calib-frames", type=int, default=200, help="search feeds for static calibration"
+    )
     exp.add_argument(
         "--set",
         dest="track_overrides",
@@ -78,8 +108,6 @@ def _load_any(source: Path, overrides: list[str]) -> tuple[TrackerNet, ModelConf
 
 def run(args: argparse.Namespace) -> int:
     from tirdtrack.models import (
-        export_safetensors,
-        load_checkpoint,
         load_official_stark,
         official_stark_config,
         save_checkpoint,
@@ -108,16 +136,57 @@ def run(args: argparse.Namespace) -> int:
         save_checkpoint(args.out, net, cfg, {"imported_from": str(args.official)})
         print(f"{args.official} → {args.out} ({cfg.name}, {len(net.state_dict())} tensors)")
         return 0
-    net, cfg = load_checkpoint(args.checkpoint)
-    from tirdtrack.models.checkpoint import read_checkpoint
+    return _export(args)
 
-    full = read_checkpoint(args.checkpoint).get("config")
-    track = full.get("track") if isinstance(full, dict) else None
+
+def _export(args: argparse.Namespace) -> int:
+    from tirdtrack.models import export_safetensors, load_checkpoint, load_safetensors
+    from tirdtrack.models.checkpoint import read_checkpoint, safetensors_track_config
+
+    src: Path = args.checkpoint
+    if not src.is_file():
+        raise FileNotFoundError(f"{src}: model not found")
+    fmt = args.format or ("onnx" if args.out.suffix == ".onnx" else "safetensors")
+    if fmt != "onnx" and (args.quantize or args.calib):
+        raise ValueError("--quantize / --calib apply to --format onnx only")
+    if args.calib is not None and args.quantize != "static":
+        raise ValueError("--calib calibrates --quantize static only")
+    if src.suffix == ".safetensors":
+        net, cfg = load_safetensors(src)
+        track = safetensors_track_config(src)
+    else:
+        net, cfg = load_checkpoint(src)
+        full = read_checkpoint(src).get("config")
+        track = full.get("track") if isinstance(full, dict) else None
     track = _track_with_overrides(
-        track if isinstance(track, dict) else None, args.track_overrides, args.checkpoint
+        track if isinstance(track, dict) else None, args.track_overrides, src
     )
-    out = export_safetensors(args.out, net, cfg, track)
-    print(f"{args.checkpoint} → {out} + {out.with_suffix('.json')}")
+    if fmt == "safetensors":
+        out = export_safetensors(args.out, net, cfg, track)
+        print(f"{src} → {out} + {out.with_suffix('.json')}")
+        return 0
+    from tirdtrack.models.onnx_export import export_onnx, onnx_paths, quantize_onnx
+
+    if args.out.suffix != ".onnx":
+        raise ValueError(f"{args.out}: an ONNX export must be named *.onnx")
+    if args.quantize is None:
+        paths = export_onnx(args.out, net, cfg, track)
+    else:
+        import tempfile
+
+        with tempfile.TemporaryDirectory(dir=args.out.parent if args.out.parent.exists() else None) as tmp:
+            fp32 = export_onnx(Path(tmp) / "fp32.onnx", net, cfg, track)
+            calib = None
+            if args.quantize == "static":
+                if args.calib is None:
+                    raise ValueError("--quantize static needs --calib DATASET")
+                from tirdtrack.io.dataset import open_path
+                from tirdtrack.track.onnx_backend import record_feeds
+
+                calib = record_feeds(fp32.search, open_path(args.calib), args.calib_frames)
+            paths = quantize_onnx(fp32.search, args.out, args.quantize, calib)
+    paths = onnx_paths(paths.search)
+    print(f"{src} → {paths.search} (search step) + {paths.template} (template) + {paths.meta}")
     return 0
 
 

@@ -19,8 +19,10 @@ __all__ = ["TRACKERS", "TrackerSpec", "build_tracker", "track_options"]
 
 @dataclass(frozen=True)
 class TrackerSpec:
-    """What to build: ``name`` from :data:`TRACKERS`, a checkpoint for ``net``, the device, and
-    keyword options for the tracker's constructor (e.g. ``{"threshold": "otsu"}``)."""
+    """What to build: ``name`` from :data:`TRACKERS`, a checkpoint for ``net`` (``.pt``,
+    ``.safetensors`` or an ONNX export ``.onnx``, run by ONNX Runtime), the device, and keyword
+    options for the tracker's constructor (e.g. ``{"threshold": "otsu"}``; ``threads`` sets an ONNX
+    session's intra-op threads)."""
 
     name: str
     checkpoint: str | Path | None = None
@@ -61,7 +63,17 @@ def _net(spec: TrackerSpec) -> Tracker:
     # tracker settings: TrackConfig defaults < the checkpoint's resolved experiment config (its
     # ``track`` section, when training saved one) < the spec's options (--config, --opt)
     track_cfg = TrackConfig()
-    if path.suffix == ".safetensors":  # an exported model: weights, model and track config
+    device = spec.device
+    if path.suffix == ".onnx":  # an ONNX export: both graphs, model and track config
+        from .onnx_backend import load_onnx_model
+
+        threads = spec.options.get("threads")
+        net, cfg, saved = load_onnx_model(path, spec.device, threads)
+        if saved is not None:
+            track_cfg = config_from_dict(TrackConfig, saved, f"{path} (track config)")
+        # the session holds the provider; the tracker's own tensors stay on the CPU
+        device = "cpu"
+    elif path.suffix == ".safetensors":  # an exported model: weights, model and track config
         from tirdtrack.models.checkpoint import safetensors_track_config
 
         net, cfg = load_safetensors(path)
@@ -81,8 +93,8 @@ def _net(spec: TrackerSpec) -> Tracker:
         merged = {**track_options(track_cfg), **given}
         track_cfg = config_from_dict(TrackConfig, merged, "tracker options")
     opts = track_options(track_cfg)
-    opts.update({k: v for k, v in spec.options.items() if k not in fields_})
-    return NetTracker(net, cfg.encoding, spec.device, **opts)
+    opts.update({k: v for k, v in spec.options.items() if k not in fields_ and k != "threads"})
+    return NetTracker(net, cfg.encoding, device, **opts)
 
 
 #: tracker name → builder; ``net`` is the learned tracker (needs ``--model``).
