@@ -34,7 +34,16 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("depth", "tirdtrack.cli.depth_cmd", "one point cloud + calibration → metric depth PNG"),
     ("train", "tirdtrack.cli.train_cmd", "train one stage (config + --init/--resume) into runs/"),
     ("demo", "tirdtrack.cli.demo_cmd", "simulate a hard sequence, track it with the shipped model"),
-    ("model", "tirdtrack.cli.model_cmd", "model info, official STARK import, safetensors export"),
+    (
+        "model",
+        "tirdtrack.cli.model_cmd",
+        "model info, official STARK import, safetensors / ONNX export",
+    ),
+    (
+        "follow",
+        "tirdtrack.cli.follow_cmd",
+        "track a bag / MCAP / sequence / video live; MCAP, Foxglove, ROS 2 outputs",
+    ),
 )
 
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130

@@ -174,7 +174,9 @@ def _export(args: argparse.Namespace) -> int:
     else:
         import tempfile
 
-        with tempfile.TemporaryDirectory(dir=args.out.parent if args.out.parent.exists() else None) as tmp:
+        with tempfile.TemporaryDirectory(
+            dir=args.out.parent if args.out.parent.exists() else None
+        ) as tmp:
             fp32 = export_onnx(Path(tmp) / "fp32.onnx", net, cfg, track)
             calib = None
             if args.quantize == "static":

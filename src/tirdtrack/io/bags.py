@@ -25,13 +25,16 @@ from tirdtrack.io.pointcloud import PointCloud, cloud_from_struct, finite_cloud
 
 __all__ = [
     "BagTopics",
+    "choose_topics",
     "compressed_image_to_array",
     "detect_topics",
     "image_msg_to_array",
     "iter_bag_clouds",
     "iter_bag_images",
     "list_topics",
+    "open_bag",
     "pointcloud2_to_cloud",
+    "stamp_ns",
     "write_bag",
 ]
 
@@ -100,33 +103,60 @@ def detect_topics(
         ValueError: a named topic is absent or of the wrong type, or no (unique) candidate exists.
     """
     path = Path(path)
-    topics = list_topics(path)
+    return choose_topics(list_topics(path), str(path), lidar_topic, image_topic)
+
+
+def choose_topics(
+    topics: dict[str, tuple[str, int]],
+    where: str,
+    lidar_topic: str | None = None,
+    image_topic: str | None = None,
+    need_lidar: bool = True,
+) -> BagTopics:
+    """:func:`detect_topics` over a ``topic → (type, count)`` listing of any reader (bag, MCAP).
+
+    With ``need_lidar=False`` a log without a point-cloud topic is accepted (``lidar`` = "").
+    """
     listing = ", ".join(f"{t} [{m}]" for t, (m, _) in sorted(topics.items())) or "none"
 
     def pick(name: str | None, types: tuple[str, ...], what: str, hints: tuple[str, ...]) -> str:
         if name is not None:
             if name not in topics:
                 raise ValueError(
-                    f"{path}: {what} topic '{name}' not in the bag (topics: {listing})"
+                    f"{where}: {what} topic '{name}' not in the bag (topics: {listing})"
                 )
             if topics[name][0] not in types:
-                raise ValueError(f"{path}: topic '{name}' is {topics[name][0]}, not {what}")
+                raise ValueError(f"{where}: topic '{name}' is {topics[name][0]}, not {what}")
             if topics[name][1] == 0:
-                raise ValueError(f"{path}: {what} topic '{name}' has no messages")
+                raise ValueError(f"{where}: {what} topic '{name}' has no messages")
             return name
         cands = sorted(t for t, (m, n) in topics.items() if m in types and n > 0)
         if not cands:
-            raise ValueError(f"{path}: no {what} topic ({' / '.join(types)}); topics: {listing}")
+            raise ValueError(f"{where}: no {what} topic ({' / '.join(types)}); topics: {listing}")
         if len(cands) > 1:
             hinted = [t for t in cands if any(h in t.lower() for h in hints)]
             if len(hinted) != 1:
-                raise ValueError(f"{path}: several {what} topics {cands}; name one explicitly")
+                raise ValueError(f"{where}: several {what} topics {cands}; name one explicitly")
             return hinted[0]
         return cands[0]
 
-    lidar = pick(lidar_topic, (PC2,), "point-cloud", ("velodyne", "lidar", "points"))
+    lidar = ""
+    if need_lidar or lidar_topic is not None:
+        lidar = pick(lidar_topic, (PC2,), "point-cloud", ("velodyne", "lidar", "points"))
     image = pick(image_topic, (IMAGE, COMPRESSED), "image", _THERMAL_HINTS)
     return BagTopics(lidar, image, topics[image][0])
+
+
+def open_bag(path: str | Path) -> Any:
+    """An opened ``rosbags`` ``AnyReader`` over the bag (close it when done)."""
+    return _open(Path(path))
+
+
+def stamp_ns(msg: Any, recv_ns: int) -> int:
+    """A message's ``header.stamp`` in ns, or ``recv_ns`` when the stamp is zero."""
+    st = msg.header.stamp
+    t = int(st.sec) * 1_000_000_000 + int(st.nanosec)
+    return t if t else int(recv_ns)
 
 
 def _stamp_ns(msg: Any, recv_ns: int, topic: str, warned: set[str]) -> int:

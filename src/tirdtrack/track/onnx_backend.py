@@ -115,7 +115,9 @@ class OnnxTrackerNet:
         opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
         providers = ort_providers(device)
         paths = OnnxPaths(self.path)
-        template_file = self.path.with_name(str(self.meta.get("template_file", paths.template.name)))
+        template_file = self.path.with_name(
+            str(self.meta.get("template_file", paths.template.name))
+        )
         try:
             self._template = ort.InferenceSession(str(template_file), opts, providers=providers)
             self._search = ort.InferenceSession(str(self.path), opts, providers=providers)
@@ -178,7 +180,9 @@ class OnnxTrackerNet:
         def put(seq: tuple, value: np.ndarray) -> tuple:
             return (*seq[:slot], value, *seq[slot + 1 :])
 
-        return OnnxTemplateCache(put(cache.tokens, tok), put(cache.pos, pos), put(cache.masks, mask))
+        return OnnxTemplateCache(
+            put(cache.tokens, tok), put(cache.pos, pos), put(cache.masks, mask)
+        )
 
     def forward_search(
         self,
