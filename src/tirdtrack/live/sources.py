@@ -312,6 +312,10 @@ class _RosbagsReader:
         from tirdtrack.io.bags import open_bag
 
         reader = open_bag(self.path)
+        # decoders outlive the reader (the loop reads one item ahead; a test may read all):
+        # they hold the bag's type store, not the reader
+        ts = reader.typestore
+        decode = ts.deserialize_cdr if reader.is2 else ts.deserialize_ros1
         try:
             conns = [c for c in reader.connections if c.topic in topics]
             for conn, t_ns, raw in reader.messages(connections=conns):
@@ -319,7 +323,7 @@ class _RosbagsReader:
                     conn.topic,
                     int(t_ns),
                     conn.msgtype,
-                    lambda raw=raw, mt=conn.msgtype: reader.deserialize(raw, mt),
+                    lambda raw=raw, mt=conn.msgtype: decode(raw, mt),
                 )
         finally:
             reader.close()
