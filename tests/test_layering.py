@@ -21,6 +21,7 @@ ALLOWED: dict[str, set[str]] = {
     "train": {"core", "config", "data", "models", "io", "sim", "track", "eval"},
     "track": {"core", "io", "models", "config"},
     "eval": {"core", "io"},
+    "live": {"core", "config", "io", "convert", "models", "track"},
     "cli": {
         "core",
         "config",
@@ -32,6 +33,7 @@ ALLOWED: dict[str, set[str]] = {
         "train",
         "track",
         "eval",
+        "live",
         "demo",
     },
 }

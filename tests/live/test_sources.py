@@ -93,7 +93,7 @@ def test_video_source_gives_grey_frames_at_its_fps(tmp_path: Path) -> None:
 def test_unknown_source_is_named(tmp_path: Path) -> None:
     bad = tmp_path / "notes.txt"
     bad.write_text("x")
-    with pytest.raises(ValueError, match="notes.txt: not a video"):
+    with pytest.raises(ValueError, match=r"notes\.txt: not a video"):
         open_source(bad)
     with pytest.raises(FileNotFoundError, match="not found"):
         open_source(tmp_path / "missing.bag")

@@ -76,3 +76,12 @@ def tiny_config(**kw: object) -> ModelConfig:
     }
     args.update(kw)
     return ModelConfig(**args)  # type: ignore[arg-type]
+
+
+def blob_dataset_folder(path, n: int = 10, seed: int = 0):
+    """The world written as one sequence folder at ``path``; returns it."""
+    from tirdtrack.io.sequence_folder import write_sequence
+
+    gt, tir, depth = blob_world(n, seed=seed)
+    write_sequence(path, blob_meta(path.name, n), gt, tir, depth)
+    return path
