@@ -4,7 +4,7 @@ PY ?= python3.11
 VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.tirdtrack-installed
-EXTRAS ?= dev,sensors,train,video
+EXTRAS ?= dev,sensors,train,video,robot
 DEMO_OUT ?= runs/demo
 
 .PHONY: demo test lint install bench clean

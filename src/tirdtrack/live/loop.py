@@ -43,6 +43,7 @@ class FollowSummary:
     latencies_ms: list[float] = field(default_factory=list)
     stages_ms: dict[str, list[float]] = field(default_factory=dict)
     wall_s: float = 0.0
+    #: span of the source's arrival times that was played (first to last tracked frame)
     source_s: float = 0.0
     t_robot_cam_from: str = ""
 
@@ -123,7 +124,7 @@ def follow(
         cur = next(items, None)
         if cur is None:
             raise ValueError(f"{source.name}: the source has no frames")
-        t_first = cur.arrival_ns
+        t_first = last_ns = cur.arrival_ns
         wall0 = clock()
 
         def due(item: Any) -> float:
@@ -151,6 +152,7 @@ def follow(
                 arrival = due(cur)
             if cur is None:
                 break
+            last_ns = cur.arrival_ns
             seen += 1
             t0 = clock()
             frame = cur.load()
@@ -193,7 +195,7 @@ def follow(
             first = False
             cur = nxt
         summary.wall_s = clock() - wall0
-        summary.source_s = (cur.arrival_ns - t_first) * 1e-9 if cur is not None else summary.wall_s
+        summary.source_s = (last_ns - t_first) * 1e-9
     finally:
         for pub in started:
             try:
