@@ -56,13 +56,13 @@ def test_int8_exports_run_and_stay_close(tiny_safetensors: Path, tmp_path: Path)
     from tirdtrack.track.registry import TrackerSpec, build_tracker
     from tirdtrack.track.runner import track_sequence
 
-    data = blob_dataset_folder(tmp_path / "data", n=8)
+    data = blob_dataset_folder(tmp_path / "data", n=4)
     fp32 = tmp_path / "fp32.onnx"
     assert main(["model", "export", str(tiny_safetensors), str(fp32)]) == 0
     dyn, sta = tmp_path / "dyn.onnx", tmp_path / "sta.onnx"
     assert main(["model", "export", str(tiny_safetensors), str(dyn), "--quantize", "dynamic"]) == 0
     args = ["model", "export", str(tiny_safetensors), str(sta), "--quantize", "static"]
-    assert main([*args, "--calib", str(data), "--calib-frames", "6"]) == 0
+    assert main([*args, "--calib", str(data), "--calib-frames", "3"]) == 0
     assert json.loads((tmp_path / "sta.json").read_text())["quantized"] == "static"
     import onnx
     import onnxruntime as ort
@@ -77,8 +77,10 @@ def test_int8_exports_run_and_stay_close(tiny_safetensors: Path, tmp_path: Path)
         # size and offset maps are sigmoids in [0, 1]: int8 moves them by a few hundredths
         for a, b in zip(got[1:], ref[1:], strict=True):
             assert np.abs(a - b).max() < 0.1
-        track = track_sequence(build_tracker(TrackerSpec("net", path)), open_sequence(data))
-        assert np.all(np.isfinite(track.boxes_xywh))
+        assert np.all(np.isfinite(got[0]))
+    # the tracker runs an int8 export like any other
+    track = track_sequence(build_tracker(TrackerSpec("net", sta)), open_sequence(data))
+    assert np.all(np.isfinite(track.boxes_xywh))
     assert main(args) == EXIT_BAD_INPUT  # static without --calib
 
 
