@@ -56,3 +56,24 @@ def test_ineligible_sequences_rejected() -> None:
         PairSampler([[empty]], min_visible=2)
     with pytest.raises(ValueError, match="weight"):
         PairSampler([[synthetic_sequence()]], weights=[0.0])
+
+
+def test_one_frame_sequences_pair_with_themselves() -> None:
+    # an object of a still image (COCO / HIT-UAV) is its own template and search frame
+    import numpy as _np
+
+    from tirdtrack.core.sequence import Sequence as _Seq
+    from tirdtrack.core.sequence import SequenceMeta as _Meta
+
+    still = _Seq(_Meta("still", 1, 32, 32), _np.array([[4.0, 4.0, 8.0, 8.0]]), {})
+    other = _Seq(_Meta("other", 1, 32, 32), _np.array([[10.0, 4.0, 8.0, 8.0]]), {})
+    sampler = PairSampler([[still, other]], negative_prob=0.0)
+    rng = _np.random.default_rng(0)
+    for _ in range(20):
+        spec = sampler.sample(rng)
+        assert spec.templates == (0,) and spec.search_frame == 0
+        assert spec.search_sequence == spec.sequence
+    # a multi-frame sequence with a single visible frame is still refused
+    short = _Seq(_Meta("short", 2, 32, 32), _np.array([[4.0, 4.0, 8.0, 8.0], [_np.nan] * 4]), {})
+    with pytest.raises(ValueError, match="visible"):
+        PairSampler([[short]])

@@ -1,7 +1,8 @@
 """``tirdtrack track --model CKPT --dataset DIR --out RESULTS [--workers N] [--tracker NAME]``.
 
-Runs a tracker (the learned ``net`` from a checkpoint, or a baseline: ``hotblob``, ``identity``)
-over every sequence of a dataset and writes result files; finished sequences are skipped on rerun.
+Runs a tracker (the learned ``net`` from a checkpoint, or a baseline: ``hotblob``,
+``nanotrack`` (OpenCV's TrackerNano), ``mil`` (OpenCV's MIL), ``identity``) over every
+sequence of a dataset and writes result files; finished sequences are skipped on rerun.
 """
 
 from __future__ import annotations
@@ -44,7 +45,10 @@ def add_parser(
     p.add_argument(
         "--tracker",
         default=None,
-        help="net (needs --model), hotblob or identity (default: net with --model, else error)",
+        help=(
+            "net (needs --model), nanotrack, mil, hotblob or identity "
+            "(default: net with --model, else error)"
+        ),
     )
     p.add_argument(
         "--dataset",

@@ -38,6 +38,8 @@ BACKBONES = (
     "resnet101",
     "mobilenet_v3_small",
     "mobilenet_v3_large",
+    "nanotrack",
+    "nanotrack_v3",
 )
 #: How a 1-channel modality (TIR, depth) reaches a 3-channel backbone: the paper's adaptation layer
 #: (3×3 conv, ReLU, 1×1 conv) or plain channel replication (the ablation). RGB is always direct.

@@ -6,7 +6,8 @@ the number of workers or processes, not the order of draws. That is what makes a
 a DDP run see the same data as a plain one.
 
 Positives (label 1): template and search frames are both visible and at most ``max_gap`` frames
-apart (symmetric, as pytracking's ``interval`` mode; STARK-S draws causally forward). Negatives
+apart (symmetric, as pytracking's ``interval`` mode; STARK-S draws causally forward); a one-frame
+sequence, an object of a still image, is its own template and search frame. Negatives
 (label 0, for the score head, STARK-ST stage 2): the search frame is one where the target is
 absent, cropped around a box of ``W/8 × H/8`` at the image centre; a sequence without absent frames
 gives a frame of another sequence with that sequence's own target instead (stark.md §3.2).
@@ -88,9 +89,18 @@ class PairSampler:
             [np.flatnonzero(is_valid_box_xywh(s.gt_xywh)) for s in d] for d in self.datasets
         ]
         self._absent = [[np.flatnonzero(s.absent) for s in d] for d in self.datasets]
+        # a one-frame sequence (an object of a still image: COCO, HIT-UAV) gives pairs whose
+        # template and search come from that frame, told apart by the crop jitter (STARK's COCO)
         self._eligible = [
-            np.array([j for j, v in enumerate(vis) if len(v) >= max(min_visible, 1)], np.int64)
-            for vis in self._visible
+            np.array(
+                [
+                    j
+                    for j, v in enumerate(vis)
+                    if len(v) >= max(min_visible, 1) or (len(d[j]) == 1 and len(v) == 1)
+                ],
+                np.int64,
+            )
+            for d, vis in zip(self.datasets, self._visible, strict=True)
         ]
         keep = np.array([len(e) > 0 for e in self._eligible])
         if not keep.any():

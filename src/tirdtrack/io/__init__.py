@@ -43,6 +43,7 @@ _LAZY: dict[str, str] = {
     "read_lsotb": "foreign",
     "read_rgbt234": "foreign",
     "read_depthtrack": "foreign",
+    "read_coco_sequences": "coco",
     "contact_sheet": "preview",
     "write_preview": "preview",
 }

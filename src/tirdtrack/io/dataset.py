@@ -183,7 +183,12 @@ def read_dataset(root: str | Path, check_all_frames: bool = False) -> list[Seque
 
 
 def open_path(path: str | Path, check_all_frames: bool = False) -> list[Sequence]:
-    """A sequence folder (any layout) as a one-item list, or a dataset folder's sequences."""
+    """A sequence folder (any layout) as a one-item list, a dataset folder's sequences, or the
+    objects of a COCO detection file (``*.json``, :mod:`tirdtrack.io.coco`) as sequences."""
+    from .coco import is_coco_file, read_coco_sequences
+
+    if is_coco_file(path):
+        return read_coco_sequences(path)
     if detect_layout(path) == "dataset":
         return read_dataset(path, check_all_frames)
     return [open_sequence(path, check_all_frames)]

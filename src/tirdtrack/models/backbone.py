@@ -3,7 +3,7 @@
 ResNets follow STARK (stark.md §1.1): torchvision's ResNet ("v1.5", stride on the 3×3 conv) cut
 after ``layer3`` (no layer4 / avgpool / fc), every BatchNorm a ``FrozenBatchNorm2d``. The light
 trunks for the CPU real-time family are torchvision MobileNetV3-small / -large cut at their last
-stride-16 block.
+stride-16 block, or NanoTrack's variant of -small (``models/nanotrack.py``, real-tracking weights).
 Every trunk keeps its layers under ``body`` with torchvision's own names, so an ImageNet state dict
 from torchvision maps by prefixing ``body.`` and an official STARK backbone by stripping
 ``backbone.0.``. Models are always built with ``weights=None``: nothing is downloaded, pretrained
@@ -20,6 +20,8 @@ import torch
 from torch import nn
 from torchvision import models as tvm
 
+from .nanotrack import NANOTRACK_TRUNKS, NanoTrackTrunk
+
 __all__ = ["BACKBONE_CHANNELS", "Backbone", "FrozenBatchNorm2d", "build_backbone"]
 
 #: Output channels at stride 16 of each trunk.
@@ -30,6 +32,8 @@ BACKBONE_CHANNELS = {
     "resnet101": 1024,
     "mobilenet_v3_small": 48,
     "mobilenet_v3_large": 112,
+    "nanotrack": 48,
+    "nanotrack_v3": 96,
 }
 # torchvision MobileNetV3 ``features`` indices: blocks up to these (exclusive) run at stride <= 16.
 _MOBILENET_CUT = {"mobilenet_v3_small": 9, "mobilenet_v3_large": 13}
@@ -112,6 +116,9 @@ def build_backbone(
         norm = FrozenBatchNorm2d if frozen_bn else nn.BatchNorm2d
         net = getattr(tvm, name)(weights=None, norm_layer=norm)
         body: nn.Module = _ResNetBody(net)
+    elif name in NANOTRACK_TRUNKS:
+        # NanoTrack's d-li14 MobileNetV3 (BN eps 1e-5, SE before the depthwise activation)
+        body = NanoTrackTrunk(name, FrozenBatchNorm2d if frozen_bn else nn.BatchNorm2d)
     elif name in _MOBILENET_CUT:
         # torchvision's MobileNetV3 uses BN eps 1e-3; keep it so ImageNet weights stay exact.
         norm = partial(FrozenBatchNorm2d if frozen_bn else nn.BatchNorm2d, eps=0.001)

@@ -10,6 +10,10 @@ Sources, detected from the file:
   the official name map, then treated like ours with source stream ``rgb``.
 * **torchvision ImageNet** state dict (``conv1.weight``, ``layer1.*``, ``fc.*`` / ``features.*``):
   into every stream's backbone; layers the trunk lacks (layer4, fc, classifier) are skipped.
+* **NanoTrack** ``.pth`` (real RGB tracking, ``models/nanotrack.py``): its MobileNetV3 trunk into
+  every stream's ``nanotrack``/``nanotrack_v3`` backbone (the trunk cut must match the model's),
+  and each fresh adaptation layer set to start as grey → 0–255 replication (NanoTrack's input);
+  the projection, transformer and heads stay fresh.
 * ``None``: fresh — nothing is copied.
 
 ``streams`` narrows which target streams receive the per-stream parts (backbone, projection,
@@ -32,7 +36,8 @@ from pathlib import Path
 
 import torch
 
-from .net import TrackerNet
+from .nanotrack import init_grey_adapter, read_nanotrack_trunk
+from .net import AdaptationLayer, TrackerNet
 from .official import from_official_name, read_official_checkpoint
 
 __all__ = ["DEFAULT_PARTS", "PARTS", "TransferReport", "read_source_state", "transfer_weights"]
@@ -70,7 +75,8 @@ class TransferReport:
 def read_source_state(source: str | Path) -> tuple[dict[str, torch.Tensor], str]:
     """Load a transfer source as ``(state dict in our naming or torchvision naming, kind)``.
 
-    ``kind`` is ``"ours"``, ``"official"`` or ``"torchvision"``.
+    ``kind`` is ``"ours"``, ``"official"``, ``"torchvision"`` or ``"nanotrack"`` (trunk tensors
+    under their NanoTrack names, ``features.*``).
     """
     path = Path(source)
     if not path.is_file():
@@ -78,8 +84,15 @@ def read_source_state(source: str | Path) -> tuple[dict[str, torch.Tensor], str]
     try:
         obj = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError:
-        # Pickled objects inside: an official STARK file (the restricted reader handles it).
+        # Pickled objects inside: a NanoTrack file (NumPy scalars in its optimiser state) or an
+        # official STARK file; each has its own restricted reader.
         obj = None
+        try:
+            trunk, _ = read_nanotrack_trunk(path)
+        except ValueError:
+            trunk = None
+        if trunk is not None:
+            return trunk, "nanotrack"
     except (RuntimeError, EOFError, zipfile.BadZipFile, OSError) as exc:
         raise ValueError(
             f"{path}: cannot read transfer source (truncated or corrupt?): {exc}"
@@ -87,6 +100,9 @@ def read_source_state(source: str | Path) -> tuple[dict[str, torch.Tensor], str]
     if obj is None or (isinstance(obj, dict) and "net" in obj):
         net = read_official_checkpoint(path)
         return {from_official_name(k): v for k, v in net.items()}, "official"
+    if isinstance(obj, dict) and isinstance(obj.get("state_dict"), dict):
+        trunk, _ = read_nanotrack_trunk(path)
+        return trunk, "nanotrack"
     if isinstance(obj, dict) and "model_state" in obj:
         return dict(obj["model_state"]), "ours"
     if isinstance(obj, dict) and obj and all(isinstance(v, torch.Tensor) for v in obj.values()):
@@ -135,6 +151,14 @@ def _plan(
                     if cand in state:
                         plan[name] = cand
         return plan
+    if kind == "nanotrack":
+        for name in targets:
+            m = _STREAM_RE.match(name)
+            if m and m.group(2) == "backbone" and m.group(3).startswith("body."):
+                cand = m.group(3)[len("body.") :]
+                if cand in state:
+                    plan[name] = cand
+        return plan
     src_streams = _stream_names(state)
     if source_stream is None:
         if len(src_streams) != 1:
@@ -153,6 +177,16 @@ def _plan(
         if cand in state:
             plan[name] = cand
     return plan
+
+
+def _check_nanotrack_cut(model: TrackerNet, source: str | Path) -> None:
+    _, cut = read_nanotrack_trunk(source)
+    names = {stream.backbone.name for stream in model.streams.values()}
+    if names != {cut}:
+        raise ValueError(
+            f"{source}: a NanoTrack {cut!r} trunk cannot fill backbones {sorted(names)}; "
+            f"build the model with model.backbone.name={cut}"
+        )
 
 
 def transfer_weights(
@@ -191,6 +225,8 @@ def transfer_weights(
         log.info(report.summary())
         return report
     state, kind = read_source_state(source)
+    if kind == "nanotrack":
+        _check_nanotrack_cut(model, source)
     plan = {
         t: s
         for t, s in _plan(model, state, kind, source_stream).items()
@@ -205,6 +241,12 @@ def transfer_weights(
     with torch.no_grad():
         for t, s in plan.items():
             targets[t].copy_(state[s])
+        if kind == "nanotrack":
+            # the trunk expects 0-255 grey images: fresh adapters start as that replication
+            for m, stream in model.streams.items():
+                wanted = streams is None or m in streams
+                if wanted and isinstance(stream.adapter, AdaptationLayer):
+                    init_grey_adapter(stream.adapter)
     used = set(plan.values())
     report = TransferReport(
         source=f"{source} ({kind})",

@@ -1,4 +1,4 @@
-"""The tracker registry: ``--tracker identity|hotblob|net`` → a :class:`Tracker`.
+"""The tracker registry: ``--tracker identity|hotblob|nanotrack|mil|net`` → a :class:`Tracker`.
 
 A :class:`TrackerSpec` is a plain, picklable description (name, checkpoint, device, options) so the
 runner can rebuild the tracker inside each worker process; :func:`build_tracker` is the one map
@@ -46,6 +46,18 @@ def _hotblob(spec: TrackerSpec) -> Tracker:
     return HotBlob(**dict(spec.options))
 
 
+def _nanotrack(spec: TrackerSpec) -> Tracker:
+    from .opencv_trackers import NanoTracker
+
+    return NanoTracker(**dict(spec.options))
+
+
+def _mil(spec: TrackerSpec) -> Tracker:
+    from .opencv_trackers import MilTracker
+
+    return MilTracker(**dict(spec.options))
+
+
 def _net(spec: TrackerSpec) -> Tracker:
     if spec.checkpoint is None:
         raise ValueError("tracker 'net' needs a checkpoint (--model CKPT)")
@@ -89,6 +101,8 @@ def _net(spec: TrackerSpec) -> Tracker:
 TRACKERS: dict[str, Callable[[TrackerSpec], Tracker]] = {
     "identity": _identity,
     "hotblob": _hotblob,
+    "nanotrack": _nanotrack,
+    "mil": _mil,
     "net": _net,
 }
 

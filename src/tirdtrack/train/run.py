@@ -11,6 +11,9 @@ Initialisation (``init``, ``KIND:PATH``):
   the new model (paper §IV-D), plus ``train.init_parts``;
 - ``stark:CKPT`` — an official STARK ``.pth.tar`` (the RGB-transfer variant);
 - ``imagenet:FILE`` — a torchvision ImageNet state dict, into every backbone;
+- ``nanotrack:PTH`` — a NanoTrack checkpoint (real RGB tracking, ``../shared/models/nanotrack``):
+  its MobileNetV3 trunk into every stream of a ``nanotrack``/``nanotrack_v3`` model, adapters set
+  to grey replication, the rest fresh (the first step of the transfer chain);
 - ``ckpt:CKPT`` — a tirdtrack checkpoint of the *same* architecture, loaded whole (the score-head
   stage starts from the phase-2 model this way); only score-head tensors may be missing.
 """
@@ -48,6 +51,7 @@ INIT_KINDS = {
     "phase1": "ours",
     "stark": "official",
     "imagenet": "torchvision",
+    "nanotrack": "nanotrack",
     "ckpt": "ours",
 }
 
