@@ -83,3 +83,71 @@ def test_two_process_gloo(tmp_path: Path, tiny, sim_generator) -> None:  # type:
     for k in params:
         torch.testing.assert_close(r0[k], r1[k], rtol=0, atol=0, msg=k)
         torch.testing.assert_close(ckpt["model_state"][k], r0[k], rtol=0, atol=0, msg=k)
+
+
+def _torchrun_worker(rank: int, world: int, port: int, cfg_path: str, over: list[str], out: str):  # type: ignore[no-untyped-def]
+    os.environ.update(
+        MASTER_ADDR="127.0.0.1",
+        MASTER_PORT=str(port),
+        RANK=str(rank),
+        WORLD_SIZE=str(world),
+        LOCAL_RANK=str(rank),
+    )
+    torch.set_num_threads(1)
+    train(load_config(Path(cfg_path), over), out=Path(out))
+    torch.distributed.destroy_process_group()
+
+
+@pytest.mark.slow
+def test_torchrun_command_of_the_docs(tmp_path: Path, tiny, sim_generator) -> None:  # type: ignore[no-untyped-def]
+    """The documented ``torchrun`` launch trains the same weights as two spawned processes."""
+    import subprocess
+    import sys
+
+    from tirdtrack.config.schema import DatasetSpec
+
+    data = {}
+    for suite in ("train", "val"):
+        data[suite] = tmp_path / "cache" / suite
+        data[suite].mkdir(parents=True)
+        sim_generator(DatasetSpec(path=str(data[suite]), sim_suite=suite), data[suite])
+    cfg_path = tmp_path / "exp.yaml"
+    cfg_path.write_text(
+        f"_base_: {CONFIGS / 'tird_fast.yaml'}\n"
+        f"data:\n  train: [{{path: {data['train']}}}]\n  val: [{{path: {data['val']}}}]\n"
+    )
+    over = [*tiny, "train.epochs=2", "train.batch_size=1", "train.samples_per_epoch=4"]
+    for attempt in range(3):
+        try:
+            mp.spawn(
+                _torchrun_worker,
+                args=(2, _free_port(), str(cfg_path), over, str(tmp_path / "spawned")),
+                nprocs=2,
+                join=True,
+            )
+            break
+        except mp.ProcessRaisedException as exc:
+            network = ("Address already in use", "EADDRINUSE", "Connection", "timed out")
+            if attempt == 2 or not any(k in str(exc) for k in network):
+                raise
+            shutil.rmtree(tmp_path / "spawned", ignore_errors=True)
+    torchrun = Path(sys.executable).with_name("torchrun")
+    if not torchrun.is_file():
+        pytest.skip(f"no torchrun beside {sys.executable}")
+    src = Path(__file__).resolve().parents[2] / "src"
+    env = {
+        **os.environ,
+        "OMP_NUM_THREADS": "1",
+        "PYTHONPATH": os.pathsep.join([str(src), os.environ.get("PYTHONPATH", "")]),
+    }
+    # docs/training.md: torchrun --standalone --nproc-per-node N -m tirdtrack.cli.main train ...
+    cmd = [str(torchrun), "--standalone", "--nproc-per-node", "2", "-m", "tirdtrack.cli.main"]
+    cmd += ["train", str(cfg_path), *(a for o in over for a in ("--set", o))]
+    cmd += ["--out", str(tmp_path / "torchrun")]
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    a = read_checkpoint(tmp_path / "spawned" / "tird_fast-001" / "final.pt")
+    b = read_checkpoint(tmp_path / "torchrun" / "tird_fast-001" / "final.pt")
+    assert b["extra"]["world_size"] == 2 and b["extra"]["iteration"] == 4
+    for k, v in a["model_state"].items():
+        torch.testing.assert_close(b["model_state"][k], v, rtol=0, atol=0, msg=k)
