@@ -37,9 +37,19 @@ def test_every_stage_config_is_listed() -> None:
 @pytest.mark.parametrize("name", STAGES)
 def test_one_iteration_smoke(name: str, tmp_path: Path, tiny, sim_generator) -> None:  # type: ignore[no-untyped-def]
     cfg = load_config(CONFIGS / name, list(tiny))
-    res = train(cfg, out=tmp_path / "runs", base_dir=tmp_path, sim_generator=sim_generator)
+    # configs name real data as ../shared/data/... relative to the repository: give the run
+    # folder the same neighbour
+    base = tmp_path / "work"
+    base.mkdir()
+    shared = CONFIGS.parents[2] / "shared"
+    uses_shared = any(s.path.startswith("../shared/") for s in (*cfg.data.train, *cfg.data.val))
+    if uses_shared:
+        if not shared.is_dir():
+            pytest.skip(f"{name} trains on {shared}, which this checkout lacks")
+        (tmp_path / "shared").symlink_to(shared)
+    res = train(cfg, out=base / "runs", base_dir=base, sim_generator=sim_generator)
     assert res.epochs_done == 1 and res.final_checkpoint is not None
-    assert list((tmp_path / "cache" / "sim").glob("train*/list.txt"))  # cache was generated
+    assert list((base / "cache" / "sim").glob("train*/list.txt"))  # cache was generated
     row = res.history[-1]
     key = "train/score" if cfg.train.stage == "score" else "train/giou"
     assert torch.isfinite(torch.tensor(row[key]))
