@@ -44,6 +44,8 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
         "tirdtrack.cli.follow_cmd",
         "track a bag / MCAP / sequence / video live; MCAP, Foxglove, ROS 2 outputs",
     ),
+    ("annotate", "tirdtrack.cli.annotate_cmd", "label sequences in the browser, tracker-assisted"),
+    ("finetune", "tirdtrack.cli.finetune_cmd", "fine-tune on annotated sequences, held-out AO"),
 )
 
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
