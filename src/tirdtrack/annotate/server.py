@@ -25,6 +25,7 @@ form on another site cannot post to it).
 
 from __future__ import annotations
 
+import contextlib
 import ipaddress
 import json
 import logging
@@ -114,9 +115,31 @@ class AnnotateServer(ThreadingHTTPServer):
         self.renderers = list(renderers)
         self.static = _load_static()
         self.loopback = is_loopback(address[0])
+        self._conns: set[Any] = set()
+        self._conn_lock = threading.Lock()
         # read by TCPServer.__init__ when it creates the socket
         self.address_family = socket.AF_INET6 if ":" in address[0] else socket.AF_INET
         super().__init__(address, _Handler)
+
+    # keep-alive connections would go on being served by their handler threads after the
+    # listening socket closed: track them so that closing the server really ends it
+    def process_request(self, request: Any, client_address: Any) -> None:
+        with self._conn_lock:
+            self._conns.add(request)
+        super().process_request(request, client_address)
+
+    def shutdown_request(self, request: Any) -> None:
+        with self._conn_lock:
+            self._conns.discard(request)
+        super().shutdown_request(request)
+
+    def server_close(self) -> None:
+        super().server_close()
+        with self._conn_lock:
+            conns = list(self._conns)
+        for conn in conns:
+            with contextlib.suppress(OSError):
+                conn.shutdown(socket.SHUT_RDWR)
 
     @property
     def url(self) -> str:

@@ -380,7 +380,8 @@ function attachPointer(c) {
     play(false);
     const p = imagePoint(c, e);
     const box = S.ann ? S.ann.boxes[S.frame] : null;
-    const mode = hitTest(box, p);
+    // Shift+drag always draws a new box, even over the shown one
+    const mode = e.shiftKey ? "new" : hitTest(box, p);
     S.drag = { mode, start: p, orig: mode === "new" ? null : box.slice(), box: box ? box.slice() : null };
     if (mode === "new") S.drag.box = [p[0], p[1], 0, 0];
     c.setPointerCapture(e.pointerId);
@@ -582,6 +583,8 @@ function wire() {
   window.addEventListener("resize", layout);
   $("slider").addEventListener("input", (e) => seek(parseInt(e.target.value, 10)));
   $("frame-input").addEventListener("change", (e) => seek(parseInt(e.target.value, 10) || 0));
+  // after Enter the shortcuts work again (they are off while typing in a field)
+  $("frame-input").addEventListener("keydown", (e) => { if (e.key === "Enter") e.target.blur(); });
   $("seq-select").addEventListener("change", (e) => selectSequence(parseInt(e.target.value, 10), 0));
   $("btn-first").onclick = () => seek(0);
   $("btn-last").onclick = () => seek(S.info.n_frames - 1);
