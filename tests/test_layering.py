@@ -22,6 +22,7 @@ ALLOWED: dict[str, set[str]] = {
     "track": {"core", "io", "models", "config"},
     "eval": {"core", "io"},
     "live": {"core", "config", "io", "convert", "models", "track"},
+    "annotate": {"core", "io", "config", "models", "track", "train", "eval"},
     "cli": {
         "core",
         "config",
@@ -34,6 +35,7 @@ ALLOWED: dict[str, set[str]] = {
         "track",
         "eval",
         "live",
+        "annotate",
         "demo",
     },
 }

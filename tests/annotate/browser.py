@@ -93,6 +93,33 @@ def iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.nan_to_num(out, nan=0.0)
 
 
+class Running:
+    """The app as ``tirdtrack annotate`` runs it (shipped model), served from a thread."""
+
+    def __init__(self, folder: Path, port: int = 0, model: Path | None = None) -> None:
+        from tirdtrack.annotate.app import open_annotator
+        from tirdtrack.annotate.server import make_server
+        from tirdtrack.demo import shipped_model
+        from tirdtrack.track.registry import TrackerSpec
+
+        spec = TrackerSpec("net", model or shipped_model("tird_fast"))
+        fallback = TrackerSpec("net", shipped_model("stark_t_fast"))
+        self.ann = open_annotator(folder, spec, fallback)
+        self.server = make_server(self.ann.session, self.ann.renderers, "127.0.0.1", port)
+        self.server.serve_in_thread()
+        self.ann.session.start()
+        self.url = self.server.url
+
+    def settled(self) -> int | None:
+        p = self.ann.session.progress()
+        return None if p["tracking"] or p["running"] is not None else p["version"]
+
+    def stop(self) -> None:
+        self.server.shutdown()
+        self.server.server_close()
+        self.ann.session.close()
+
+
 class AnnotatorPage:
     """The page at ``url``, with ``settled`` telling when the server has nothing left to do."""
 
@@ -194,9 +221,11 @@ def scripted_user(
     iou_threshold: float = 0.7,
     target_fraction: float = 0.95,
     on_round: Callable[[int], None] | None = None,
+    draw_first: bool = True,
 ) -> UserRun:
-    """Draw the first visible frame's box, then correct the worst frame until ``target_fraction``
-    of the visible frames reach ``iou_threshold`` against ``gt_xywh`` (or ``max_corrections``)."""
+    """Draw the first visible frame's box (unless ``draw_first`` is False: already drawn), then
+    correct the worst frame until ``target_fraction`` of the visible frames reach
+    ``iou_threshold`` against ``gt_xywh`` (or ``max_corrections``)."""
     t0 = time.monotonic()
     gt = np.asarray(gt_xywh, dtype=np.float64)
     visible = np.all(np.isfinite(gt), axis=1)
@@ -205,7 +234,8 @@ def scripted_user(
     drawable &= np.minimum(gt[:, 1] + gt[:, 3], ap.height) - np.maximum(gt[:, 1], 0) >= 2
     first = int(np.flatnonzero(drawable)[0])
     run = UserRun()
-    ap.set_box(first, gt[first])
+    if draw_first:
+        ap.set_box(first, gt[first])
     ap.wait_settled()
     keyed = {first}
     while True:

@@ -14,13 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tirdtrack.annotate.app import open_annotator
-from tirdtrack.annotate.server import make_server
-from tirdtrack.demo import shipped_model
 from tirdtrack.io import open_sequence, read_groundtruth
-from tirdtrack.track.registry import TrackerSpec
 
-from .browser import AnnotatorPage, browser_missing, chromium_page, iou, scripted_user
+from .browser import AnnotatorPage, Running, browser_missing, chromium_page, iou, scripted_user
 
 pytestmark = pytest.mark.skipif(browser_missing() is not None, reason=str(browser_missing()))
 
@@ -41,26 +37,6 @@ def seq_dir(sim_source: Path, tmp_path: Path) -> Path:
     dst = tmp_path / "walk"
     shutil.copytree(sim_source, dst)
     return dst
-
-
-class Running:
-    """The app as ``tirdtrack annotate`` runs it (shipped model), served from a thread."""
-
-    def __init__(self, folder: Path, port: int = 0) -> None:
-        self.ann = open_annotator(folder, TrackerSpec("net", shipped_model("tird_fast")), None)
-        self.server = make_server(self.ann.session, self.ann.renderers, "127.0.0.1", port)
-        self.server.serve_in_thread()
-        self.ann.session.start()
-        self.url = self.server.url
-
-    def settled(self) -> int | None:
-        p = self.ann.session.progress()
-        return None if p["tracking"] or p["running"] is not None else p["version"]
-
-    def stop(self) -> None:
-        self.server.shutdown()
-        self.server.server_close()
-        self.ann.session.close()
 
 
 @pytest.mark.slow

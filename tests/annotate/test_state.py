@@ -136,3 +136,30 @@ def test_check_box_names_the_fault(box: object, fault: str) -> None:
     with pytest.raises(ValueError, match=fault):
         check_box(box, 64, 48, "seq: frame 3")  # type: ignore[arg-type]
     assert check_box([-2, -2, 5, 5], 64, 48, "x") == (-2.0, -2.0, 5.0, 5.0)
+
+
+def test_smoothing_averages_jitter_keeps_motion_and_stops_at_disagreement() -> None:
+    n = 7
+    jitter = np.array([0.0, 1.0, -1.0, 1.0, -1.0, 1.0, 0.0])
+    boxes = np.stack(
+        [np.arange(n) * 2.0 + jitter, np.zeros(n), np.full(n, 10.0), np.full(n, 10.0)], axis=1
+    )
+    key = RunKey(0, 1, A)
+    run = Run(key, boxes[1:], np.ones(n - 1), n - 1)
+    m = merge(kfs((0, A)), {key: run}, n, MergeConfig(smooth_frames=3))
+    # x = 2f + jitter; the 3-frame mean of 2f is 2f, of the jitter (0, +1, -1) 0, of
+    # (+1, -1, +1) 1/3 and of (-1, +1, -1) -1/3
+    np.testing.assert_allclose(m.boxes_xywh[1:6, 0], [2.0, 4 + 1 / 3, 6 - 1 / 3, 8 + 1 / 3, 10.0])
+    assert m.boxes_xywh[6, 0] == 12.0  # the last frame has no neighbour after it: unchanged
+    off = merge(kfs((0, A)), {key: run}, n, MergeConfig(smooth_frames=1))
+    np.testing.assert_allclose(off.boxes_xywh[1:, 0], boxes[1:, 0])
+    # low-confidence frames (two tracks meet) are neither smoothed nor averaged in
+    far = {
+        RunKey(0, 1, A): constant_run(0, 1, A, 3),
+        RunKey(4, -1, FAR): constant_run(4, -1, FAR, 3),
+    }
+    np.testing.assert_allclose(
+        merge(kfs((0, A), (4, FAR)), far, 5).boxes_xywh[:, 0], [0, 0, 0, 50, 50]
+    )
+    with pytest.raises(ValueError, match="odd"):
+        MergeConfig(smooth_frames=2)

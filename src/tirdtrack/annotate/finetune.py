@@ -359,6 +359,14 @@ def run_finetune(
     copy = tuple(dict.fromkeys((*modalities, "depth")))
     train_seqs, holdout = _prepare_data(usable, out / "data", cfg, copy)
     name = f"{model.stem}_finetune"
+    if (
+        cfg.negative_prob > 0
+        and len(train_seqs) < 2
+        and not any(s.absent.any() for s in train_seqs)
+    ):
+        # negatives come from absent frames or other sequences: one fully visible sequence has none
+        log.info("one sequence, target always visible: training without negative pairs")
+        cfg = dataclasses.replace(cfg, negative_prob=0.0)
     exp = _experiment(name, model_cfg, track, out / "data" / "train", cfg, overrides, progress)
     log.info("held-out part: %d sequences; scoring %s", len(holdout), model.name)
     before = _score(model, holdout, out / "eval" / "before", cfg.device)

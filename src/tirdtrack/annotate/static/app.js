@@ -309,7 +309,7 @@ function nextLow(dir) {
 let playTimer = null;
 function play(on) {
   S.playing = on;
-  $("btn-play").textContent = on ? "❚❚" : "▶";
+  $("btn-play").textContent = on ? "pause" : "play";
   if (playTimer) { clearTimeout(playTimer); playTimer = null; }
   if (on) tick();
 }
