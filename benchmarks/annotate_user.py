@@ -32,15 +32,19 @@ from pathlib import Path
 import numpy as np
 
 
-def _bare_tracker_fps(folder: Path, frames: int, model: Path) -> float:
+def _bare_tracker_fps(folder: Path, model: Path) -> tuple[float, float]:
+    """(frames/s of the whole loop: load + track, as ``tirdtrack track`` runs; frames/s of the
+    tracker calls alone) over the sequence, without the app."""
     from tirdtrack.io import open_sequence
     from tirdtrack.track import TrackerSpec, build_tracker, track_sequence
 
     seq = open_sequence(folder)
     tracker = build_tracker(TrackerSpec("net", model))
+    t0 = time.perf_counter()
     res = track_sequence(tracker, seq)
-    n = min(frames, len(seq))
-    return (n - 1) / float(np.sum(res.time_s[1:n])) if res.time_s is not None else float("nan")
+    wall = time.perf_counter() - t0
+    assert res.time_s is not None
+    return (len(seq) - 1) / wall, (len(seq) - 1) / float(np.sum(res.time_s[1:]))
 
 
 _LATENCY_JS = """
@@ -96,7 +100,7 @@ def main() -> None:
     gt = open_sequence(source).gt_xywh.copy()
     load_before = os.getloadavg()
 
-    bare = _bare_tracker_fps(source, args.frames, model)
+    bare, bare_calls = _bare_tracker_fps(source, model)
     app = Running(seq_dir, model=model)
     figures: dict[str, object] = {
         "frames": args.frames,
@@ -161,7 +165,8 @@ def main() -> None:
         )
     print(
         f"\npropagation in the app: {figures['app_fps']:.1f} frames/s over {tracked} frames; "
-        f"bare tracker {bare:.1f} frames/s ({args.threads} thread(s))\n"
+        f"bare loop (load + track) {bare:.1f} frames/s, tracker calls alone {bare_calls:.1f} "
+        f"frames/s ({args.threads} thread(s))\n"
         f"page while tracking: /api/progress {figures['progress_ms_median']:.1f} ms median, "
         f"{figures['progress_ms_p95']:.1f} ms p95; frame image {figures['image_ms_median']:.1f} / "
         f"{figures['image_ms_p95']:.1f} ms\n"

@@ -32,8 +32,13 @@ from typing import Any, Literal
 
 import numpy as np
 
-from tirdtrack.config import ExperimentConfig, TrackConfig, apply_overrides, config_from_dict
-from tirdtrack.config.loader import config_to_dict
+from tirdtrack.config import (
+    ExperimentConfig,
+    TrackConfig,
+    apply_overrides,
+    config_from_dict,
+    config_to_dict,
+)
 from tirdtrack.core.sequence import Sequence as TrackSequence
 from tirdtrack.eval.metrics import score_tracker
 from tirdtrack.eval.report import load_runs

@@ -147,6 +147,7 @@ class AnnotationSession:
         self._cond = threading.Condition(self._lock)
         self._save_lock = threading.Lock()
         self._stop = False
+        self._stopped = threading.Event()
         self._closed = False
         self._threads: list[threading.Thread] = []
         self.version = 0
@@ -211,6 +212,7 @@ class AnnotationSession:
         self._closed = True
         with self._cond:
             self._stop = True
+            self._stopped.set()
             self._cond.notify_all()
         for t in self._threads:
             t.join(timeout=30)
@@ -492,13 +494,9 @@ class AnnotationSession:
 
     # -- saving ------------------------------------------------------------------------------
     def _autosaver(self) -> None:
-        while True:
+        # wakes on its own clock, not on the condition every tracked frame notifies
+        while not self._stopped.wait(0.5):
             with self._cond:
-                if self._stop:
-                    return
-                self._cond.wait(0.5)
-                if self._stop:
-                    return
                 now = time.monotonic()
                 due = [
                     st

@@ -224,8 +224,18 @@ class MergedTrack:
         return np.flatnonzero(np.frombuffer(self.status.encode(), dtype=np.uint8) == ord("l"))
 
 
-def _span_frames(a: int, b: int) -> range:
-    return range(a + 1, b)
+def _side(run: Run | None, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A run's boxes, scores and coverage over ``frames`` (NaN / False where it has none)."""
+    m = len(frames)
+    boxes = np.full((m, 4), np.nan)
+    scores = np.full(m, np.nan)
+    if run is None:
+        return boxes, scores, np.zeros(m, dtype=bool)
+    steps = (frames - run.key.start) * run.key.direction
+    have = (steps > 0) & (steps <= run.done)
+    boxes[have] = run.boxes_xywh[steps[have] - 1]
+    scores[have] = run.scores[steps[have] - 1]
+    return boxes, scores, have
 
 
 def merge(
@@ -268,33 +278,35 @@ def merge(
         if right_kf is not None and right_kf.box_xywh is not None:
             bwd = runs.get(RunKey(right, -1, right_kf.box_xywh))
         both = left_kf is not None and right_kf is not None and not right_kf.absent
-        for f in _span_frames(lo, hi):
-            have_f = fwd is not None and fwd.covers(f)
-            have_b = bwd is not None and bwd.covers(f)
-            if not have_f and not have_b:
-                status[f] = ord("p")
-                continue
-            low = False
-            if have_f and have_b:
-                bf, sf = fwd.at(f)  # type: ignore[union-attr]
-                bb, sb = bwd.at(f)  # type: ignore[union-attr]
-                assert left is not None and right is not None
-                if float(box_iou(bf, bb)) >= cfg.agree_iou:
-                    w = (right - f) / (right - left)
-                    box, score = w * bf + (1.0 - w) * bb, w * sf + (1.0 - w) * sb
-                else:
-                    low = True
-                    box, score = (bf, sf) if f - left <= right - f else (bb, sb)
-            elif have_f:
-                box, score = fwd.at(f)  # type: ignore[union-attr]
-            else:
-                box, score = bwd.at(f)  # type: ignore[union-attr]
-            boxes[f] = box
-            scores[f] = score
-            low = low or score < cfg.low_score
-            # one side still pending between two box keyframes: shown, but not yet final
-            pending = both and not (have_f and have_b)
-            status[f] = ord("p" if pending and not low else ("l" if low else "t"))
+        frames = np.arange(lo + 1, hi)
+        fb, fs, hf = _side(fwd, frames)
+        bb, bs, hb = _side(bwd, frames)
+        two = hf & hb
+        with np.errstate(invalid="ignore"):
+            agree = two & (box_iou(fb, bb) >= cfg.agree_iou)
+        span_boxes = np.where(hf[:, None], fb, bb)
+        span_scores = np.where(hf, fs, bs)
+        if two.any():
+            assert left is not None and right is not None
+            w = (right - frames) / (right - left)
+            blend_b = w[:, None] * fb + (1.0 - w[:, None]) * bb
+            blend_s = w * fs + (1.0 - w) * bs
+            nearer_fwd = frames - left <= right - frames
+            pick_b = np.where(nearer_fwd[:, None], fb, bb)
+            pick_s = np.where(nearer_fwd, fs, bs)
+            span_boxes = np.where(
+                two[:, None], np.where(agree[:, None], blend_b, pick_b), span_boxes
+            )
+            span_scores = np.where(two, np.where(agree, blend_s, pick_s), span_scores)
+        have = hf | hb
+        with np.errstate(invalid="ignore"):
+            low = have & ((two & ~agree) | (span_scores < cfg.low_score))
+        # one side still pending between two box keyframes: shown, but not yet final
+        pending = ~have | (both & have & ~two & ~low)
+        codes = np.where(low, ord("l"), np.where(pending, ord("p"), ord("t"))).astype(np.uint8)
+        boxes[lo + 1 : hi] = np.where(have[:, None], span_boxes, np.nan)
+        scores[lo + 1 : hi] = np.where(have, span_scores, np.nan)
+        status[lo + 1 : hi] = codes.tobytes()
     if cfg.smooth_frames > 1:
         boxes = _smooth(boxes, status, cfg.smooth_frames // 2)
     return MergedTrack(boxes, scores, status.decode())
@@ -306,14 +318,20 @@ def _smooth(boxes: np.ndarray, status: bytearray, radius: int) -> np.ndarray:
     of a span), so a box moving at constant speed keeps its place."""
     codes = np.frombuffer(bytes(status), dtype=np.uint8)
     usable = (codes == ord("t")) | (codes == ord("K"))
-    out = boxes.copy()
     n = len(codes)
-    for f in np.flatnonzero(codes == ord("t")):
-        r = 0
-        while r < radius and f - r - 1 >= 0 and f + r + 1 < n:
-            if not (usable[f - r - 1] and usable[f + r + 1]):
-                break
-            r += 1
-        if r:
-            out[f] = boxes[f - r : f + r + 1].mean(axis=0)
+    out = boxes.copy()
+    # prefix sums: a window's count of usable frames and its sum of boxes in O(1)
+    count = np.concatenate([[0], np.cumsum(usable)])
+    total = np.concatenate([np.zeros((1, 4)), np.cumsum(np.where(usable[:, None], boxes, 0.0), 0)])
+    tracked = codes == ord("t")
+    done = np.zeros(n, dtype=bool)
+    f = np.arange(n)
+    for r in range(radius, 0, -1):  # the widest window that fits wins
+        lo, hi = f - r, f + r + 1
+        fits = tracked & ~done & (lo >= 0) & (hi <= n)
+        idx = np.flatnonzero(fits)
+        full = count[hi[idx]] - count[lo[idx]] == 2 * r + 1
+        idx = idx[full]
+        out[idx] = (total[hi[idx]] - total[lo[idx]]) / (2 * r + 1)
+        done[idx] = True
     return out

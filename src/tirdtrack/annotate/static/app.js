@@ -524,7 +524,8 @@ async function pollProgress() {
   else { ss.textContent = "nothing to save"; ss.className = "muted"; }
   document.body.dataset.saved = me.unsaved || me.revision > me.saved_revision ? "0" : "1";
   document.body.dataset.savedRevision = String(me.saved_revision);
-  const minGap = p.tracking ? 400 : 0;
+  // while tracking the boxes fill in once a second: each read merges the whole sequence
+  const minGap = p.tracking ? 1000 : 0;
   if (p.version !== S.version && performance.now() - S.lastFetch >= minGap) await fetchAnnotation();
 }
 
