@@ -173,3 +173,48 @@ def test_agc_share_encodes_whole_samples_per_crop() -> None:
 
     assert tir_max(1.0) == pytest.approx(1.0)
     assert tir_max(0.0) < 0.9  # raw counts over the full 16-bit window
+
+
+def test_optional_depth_thermal_only_sequences_and_dropout() -> None:
+    from tirdtrack.core.modality import encode
+
+    thermal = synthetic_dataset(2, n_frames=30, modalities=("tir",))
+    full = synthetic_dataset(2, seed=10, n_frames=30)
+    mods = ("tir", "depth")
+    # without the optional flag a thermal-only sequence is refused, naming the modality
+    with pytest.raises(ValueError, match=r"lacks modalities \['depth'\]"):
+        build_pair_dataset(DataConfig(), [thermal], [1.0], GEOM, mods, ENC, samples=4, seed=0)
+    ds = build_pair_dataset(
+        DataConfig(), [thermal], [1.0], GEOM, mods, ENC, samples=8, seed=0, optional=("depth",)
+    )
+    blank = encode("depth", np.zeros((64, 64), np.float32), ENC, None)[0]
+    for i in range(len(ds)):
+        item = ds[i]
+        assert not item["search_present"]["depth"] and not item["template_present"]["depth"]
+        assert item["search_present"]["tir"]
+        assert torch.equal(item["search"]["depth"], blank)  # a crop without returns
+    # dropout on full sequences: about p of the crops flagged absent, and only those blank
+    cfg = DataConfig(augment=AugmentConfig(modality_dropout={"depth": 0.5}))
+    ds = build_pair_dataset(
+        cfg, [full], [1.0], GEOM, mods, ENC, samples=64, seed=3, optional=("depth",)
+    )
+    flags = []
+    for i in range(len(ds)):
+        item = ds[i]
+        here = bool(item["search_present"]["depth"])
+        flags.append(here)
+        if not here:
+            assert torch.equal(item["search"]["depth"], blank)
+    assert 16 <= sum(flags) <= 48
+    # without dropout configured the flags are all present and samples match a plain dataset
+    plain = build_pair_dataset(DataConfig(), [full], [1.0], GEOM, mods, ENC, samples=4, seed=3)
+    flagged = build_pair_dataset(
+        DataConfig(), [full], [1.0], GEOM, mods, ENC, samples=4, seed=3, optional=("depth",)
+    )
+    for i in range(4):
+        a, b = plain[i], flagged[i]
+        assert "search_present" not in a and bool(b["search_present"]["depth"])
+        assert torch.equal(a["search"]["depth"], b["search"]["depth"])
+        assert torch.equal(a["search"]["tir"], b["search"]["tir"])
+    with pytest.raises(ValueError, match=r"modality_dropout\.depth must be in"):
+        AugmentConfig(modality_dropout={"depth": 1.5})

@@ -16,14 +16,14 @@ from tirdtrack.config.model import (
 from tirdtrack.config.schema import TrackConfig
 from tirdtrack.core.boxes import xywh_to_cxcywh
 from tirdtrack.core.crop import box_to_crop, crop_params
-from tirdtrack.core.sequence import Frame
+from tirdtrack.core.sequence import Frame, Sequence
 from tirdtrack.models import build_model, save_checkpoint
 from tirdtrack.models.heads import decode_center
 from tirdtrack.track.net_tracker import DEPTH_GROWTH_M, DEPTH_WINDOW_FLOOR, NetTracker
 from tirdtrack.track.registry import TrackerSpec, build_tracker, track_options
 from tirdtrack.track.runner import track_sequence
 
-from .blobworld import H, W, blob_meta, blob_sequence, tiny_config
+from .blobworld import H, W, blob_meta, blob_sequence, blob_world, tiny_config
 
 torch.set_num_threads(1)
 
@@ -423,3 +423,35 @@ def test_a_depth_map_of_another_size_stops_with_the_frame_and_both_shapes() -> N
     with pytest.raises(ValueError, match=r"frame 1: depth map has shape \(36, 48\)"):
         tracker.track(bad)
     assert tracker.track(Frame(2, tir=good.tir, depth_m=good.depth_m)).box_xywh.shape == (4,)
+
+
+def test_tird_with_optional_depth_tracks_thermal_only_and_lidar_dropouts(caplog) -> None:
+    torch.manual_seed(0)
+    cfg = tiny_config(
+        head=HeadConfig(channels=16, type="center"),
+        num_templates=1,
+        optional_modalities=("depth",),
+    )
+    net = build_model(cfg).eval()
+    gt, tir, depth = blob_world(12)
+    thermal = Sequence(blob_meta("thermal", 12), gt, {"tir": tir.__getitem__})
+    # a model without optional modalities refuses thermal-only frames, naming what it lacks
+    strict = build_model(tiny_config(head=HeadConfig(channels=16, type="center"), num_templates=1))
+    with pytest.raises(ValueError, match=r"lacks \['depth'\]"):
+        track_sequence(NetTracker(strict, cfg.encoding, "cpu"), thermal)
+    with caplog.at_level("WARNING", logger="tirdtrack.track.net_tracker"):
+        res = track_sequence(NetTracker(net, cfg.encoding, "cpu", lost_threshold=0.0), thermal)
+    assert np.all(np.isfinite(res.boxes_xywh))
+    notes = [r for r in caplog.records if "tracking on without it" in r.getMessage()]
+    assert len(notes) == 1 and "thermal: frame 0 has no depth" in notes[0].getMessage()
+    # frames whose depth is all zero (a LiDAR dropout) give the same boxes as frames without depth
+    dropped = [np.zeros_like(d) for d in depth]
+    blank = Sequence(
+        blob_meta("blank", 12), gt, {"tir": tir.__getitem__, "depth": dropped.__getitem__}
+    )
+    res_blank = track_sequence(NetTracker(net, cfg.encoding, "cpu", lost_threshold=0.0), blank)
+    np.testing.assert_allclose(res_blank.boxes_xywh, res.boxes_xywh, atol=1e-4)
+    # and with depth present the network reads it (different heat maps, so a different score)
+    full = Sequence(blob_meta("full", 12), gt, {"tir": tir.__getitem__, "depth": depth.__getitem__})
+    res_full = track_sequence(NetTracker(net, cfg.encoding, "cpu", lost_threshold=0.0), full)
+    assert not np.allclose(res_full.confidence[1:], res.confidence[1:])

@@ -103,6 +103,10 @@ class ModelConfig:
 
     name: str = "stark_s50"
     modalities: tuple[str, ...] = ("rgb",)
+    #: modalities a frame may lack (e.g. ``[depth]``: thermal-only video, a LiDAR dropout); the
+    #: model is trained with them dropped (``data.augment.modality_dropout``), and the tracker
+    #: goes on without them instead of refusing the frame. Never the first modality.
+    optional_modalities: tuple[str, ...] = ()
     input_layer: str = "adapter"
     adapter_hidden: int = 16
     modality_embed: bool = True
@@ -122,6 +126,12 @@ class ModelConfig:
             raise ValueError(
                 f"model.modalities: need distinct names from tir, depth, rgb; "
                 f"got {list(self.modalities)}"
+            )
+        extra = [m for m in self.optional_modalities if m not in self.modalities[1:]]
+        if extra:
+            raise ValueError(
+                f"model.optional_modalities: {extra} must be modalities of the model other than "
+                f"its first ({list(self.modalities)})"
             )
         if self.input_layer not in INPUT_LAYERS:
             raise ValueError(

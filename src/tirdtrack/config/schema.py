@@ -96,6 +96,15 @@ class AugmentConfig:
     #: the model reads 8-bit AGC video (``model.encoding.tir_agc_mode``) instead of radiometrically,
     #: so one model serves radiometric and AGC cameras; 0 without a ``tir_agc_mode``
     tir_agc_prob: float = 0.0
+    #: per optional modality (``model.optional_modalities``), the probability that a crop of it is
+    #: blanked and flagged absent, drawn for the template and the search crop apart (issue 15:
+    #: TIR-D learns to track when the LiDAR drops out); e.g. ``{depth: 0.3}``
+    modality_dropout: dict[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for m, p in self.modality_dropout.items():
+            if not 0.0 <= float(p) <= 1.0:
+                raise ValueError(f"data.augment.modality_dropout.{m} must be in [0, 1], got {p}")
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,7 @@ def build_pair_dataset(
     seed: int,
     train: bool = True,
     negative_prob: float | None = None,
+    optional: tuple[str, ...] = (),
 ) -> PairDataset:
     """A :class:`PairDataset` for training (jitter + augmentation) or validation (jitter only).
 
@@ -51,4 +52,5 @@ def build_pair_dataset(
         template_jitter=cfg.template_jitter,
         augment=cfg.augment if train else None,
         max_resample=cfg.max_resample,
+        optional=optional,
     )

@@ -4,6 +4,9 @@ One item is a dict (collated by the default ``DataLoader`` collate into batches)
 
     template       {modality: (C, Ht, Wt)} or, with T > 1 templates, (T, C, Ht, Wt) float32
     template_mask  (Ht, Wt) or (T, Ht, Wt) bool, True = padding
+    template_present, search_present
+                   {modality: () bool}, False = that crop is blanked (a sequence without the
+                   modality, or modality dropout); only for models with optional modalities
     search         {modality: (C, Hs, Ws)} float32
     search_mask    (Hs, Ws) bool
     search_box     (4,) float32 target x, y, w, h normalised by the search crop side
@@ -77,6 +80,8 @@ class _Crop:
     images: dict[str, np.ndarray]
     mask: np.ndarray
     params: CropParams
+    #: modalities whose image is a blank stand-in (the sequence lacks them, or dropout)
+    absent: frozenset[str] = frozenset()
 
 
 class PairDataset(Dataset):
@@ -92,6 +97,9 @@ class PairDataset(Dataset):
         search_jitter, template_jitter: STARK jitter parameters.
         augment: augmentation settings, ``None`` for none (validation).
         max_resample: redraws allowed for a rejected sample before failing.
+        optional: modalities a sequence may lack (the model's ``optional_modalities``); their
+            crops are then zeros (no return) flagged absent, as are crops dropped by
+            ``augment.modality_dropout``.
     """
 
     def __init__(
@@ -106,6 +114,7 @@ class PairDataset(Dataset):
         template_jitter: JitterConfig | None = None,
         augment: AugmentConfig | None = None,
         max_resample: int = 20,
+        optional: tuple[str, ...] = (),
     ) -> None:
         self.sampler = sampler
         self.geometry = geometry
@@ -117,10 +126,11 @@ class PairDataset(Dataset):
         self.template_jitter = template_jitter or JitterConfig()
         self.augment = augment
         self.max_resample = int(max_resample)
+        self.optional = tuple(m for m in optional if m in self.modalities)
         self.epoch = 0
         for d in sampler.datasets:
             for seq in d:
-                missing = [m for m in self.modalities if not seq.has(m)]
+                missing = [m for m in self.modalities if not seq.has(m) and m not in self.optional]
                 if missing:
                     raise ValueError(
                         f"{seq.path or seq.name}: lacks modalities {missing} the model needs "
@@ -172,14 +182,20 @@ class PairDataset(Dataset):
             params = crop_params(jittered, factor, size)
         except ValueError as exc:
             raise SampleRejectedError(str(exc)) from exc
-        images = {m: seq.load(m, frame) for m in self.modalities}
-        height, width = next(iter(images.values())).shape[:2]
+        loaded = {m: seq.load(m, frame) for m in self.modalities}
+        height, width = loaded[self.modalities[0]].shape[:2]
+        # a modality the sequence lacks (optional only): an image without returns, flagged absent
+        images = {
+            m: img if img is not None else np.zeros((height, width), np.float32)
+            for m, img in loaded.items()
+        }
         mask = crop_mask(params, width, height)
         # STARK rejects crops whose padding mask is full at image or feature resolution (the
         # model downsamples the mask by nearest interpolation, which reads every 16th pixel)
         if mask.all() or mask[::FEATURE_STRIDE, ::FEATURE_STRIDE].all():
             raise SampleRejectedError("crop lies outside the image")
-        return _Crop(crop_modalities(images, params), mask, params)
+        absent = frozenset(m for m, img in loaded.items() if img is None)
+        return _Crop(crop_modalities(images, params), mask, params, absent)
 
     def _encode(
         self,
@@ -193,6 +209,10 @@ class PairDataset(Dataset):
         out: dict[str, torch.Tensor] = {}
         for m in self.modalities:
             img = crop.images[m]
+            if m in crop.absent:
+                # nothing to augment: the blank crop, encoded as a frame without returns
+                out[m] = encode(m, np.zeros_like(img), encoding, seq.meta.tir)[0]
+                continue
             if flip:
                 img = np.ascontiguousarray(img[:, ::-1])
             if rng is not None and self.augment is not None:
@@ -252,6 +272,13 @@ class PairDataset(Dataset):
         if use_agc and rng.random() < agc_prob:
             # the whole sample as an AGC camera would give it to the model
             encoding = replace(encoding, tir_mode=encoding.tir_agc_mode)
+        dropout = self.augment.modality_dropout if self.augment is not None else {}
+        drop = {m: float(dropout.get(m, 0.0)) for m in self.optional}
+        if any(p > 0 for p in drop.values()):
+            # drawn only when configured (samples of other runs stay as they were)
+            for c in (*templates, search):
+                gone = {m for m, p in drop.items() if rng.random() < p}
+                c.absent = c.absent | gone
         enc_t = [self._encode(c, seq, flip, aug_rng, encoding) for c in templates]
         enc_s = self._encode(search, sseq, flip, aug_rng, encoding)
 
@@ -265,7 +292,19 @@ class PairDataset(Dataset):
         else:
             template = enc_t[0]
             template_mask = mask_of(templates[0])
+        extra: dict[str, Any] = {}
+        if self.optional:
+            # the template's flags are its first slot's (templates of one sample share a sequence)
+            extra = {
+                "template_present": {
+                    m: torch.tensor(m not in templates[0].absent) for m in self.modalities
+                },
+                "search_present": {
+                    m: torch.tensor(m not in search.absent) for m in self.modalities
+                },
+            }
         return {
+            **extra,
             "template": template,
             "template_mask": template_mask,
             "search": enc_s,

@@ -65,6 +65,7 @@ def build_model(cfg: ModelConfig) -> TrackerNet:
         search_size=cfg.search_size,
         template_factor=cfg.template_factor,
         search_factor=cfg.search_factor,
+        optional_modalities=tuple(cfg.optional_modalities),
     )
 
 

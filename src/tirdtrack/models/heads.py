@@ -173,14 +173,28 @@ class SearchMerge(nn.Module):
         elif mode not in ("sum", "concat", "gate"):
             raise ValueError(f"unknown merge {mode!r}; expected sum, concat or gate")
 
-    def forward(self, maps: list[torch.Tensor]) -> torch.Tensor:
+    def forward(
+        self, maps: list[torch.Tensor], keep: list[torch.Tensor] | None = None
+    ) -> torch.Tensor:
+        """Merge ``maps``; ``keep`` (one ``(B,)`` bool per map) leaves absent maps out.
+
+        An absent map is zeroed before ``sum``/``concat`` and gets no gate weight.
+        """
         if len(maps) == 1:
             return maps[0]
+        if keep is not None:
+            maps = [
+                mp * k.to(mp.dtype).reshape(-1, 1, 1, 1) for mp, k in zip(maps, keep, strict=True)
+            ]
         if self.proj is None:
             return torch.stack(maps, dim=0).sum(0)
         cat = torch.cat(maps, dim=1)
         if self.mode == "concat":
             return self.proj(cat)
         # Softmax over modalities: per-pixel convex weights, so the scale of the map is kept.
-        weights = self.proj(cat).softmax(dim=1)
+        logits = self.proj(cat)
+        if keep is not None:
+            gone = ~torch.stack(keep, dim=1).to(torch.bool)  # (B, M)
+            logits = logits.masked_fill(gone[:, :, None, None], float("-inf"))
+        weights = logits.softmax(dim=1)
         return (torch.stack(maps, dim=1) * weights.unsqueeze(2)).sum(1)

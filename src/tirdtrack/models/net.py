@@ -11,6 +11,13 @@ modality's search tokens are weighted by their dot product with the decoder outp
 head of ``heads.py``); the optional score head reads the decoder
 output. Official STARK-S50/ST50 is this class with one RGB stream (``official.py`` maps names).
 
+Missing modalities (issue 15): ``present`` flags ``{modality: (B,) bool}`` say which crops of a
+batch carry a real image. An absent modality's tokens join the key-padding mask (no token attends
+to them) and its search map is left out of the merge, so the output does not depend on what the
+absent input holds: a TIR-D model tracks thermal-only video with the thermal half of its network.
+Models list the modalities that may be absent in ``optional_modalities`` (trained with modality
+dropout); the first modality is never optional.
+
 Inputs are ``dict[modality, Tensor]`` of ``(B, C, H, W)`` float32 encoded by
 ``tirdtrack.core.modality`` (C = 1 for TIR, 1–2 for depth, 3 for RGB). For ``num_templates > 1``
 (STARK-ST) a template tensor may be ``(B, T, C, H, W)``; a ``(B, C, H, W)`` one fills every slot,
@@ -88,6 +95,11 @@ class TemplateCache:
     masks: tuple[torch.Tensor | None, ...]
 
 
+def masks_ref(masks: list[torch.Tensor | None]) -> torch.Tensor:
+    """The first non-``None`` of per-modality token masks (all modalities share one shape)."""
+    return next(mk for mk in masks if mk is not None)
+
+
 class TrackerNet(nn.Module):
     """Single-/multi-stream STARK tracker network; build it with ``tirdtrack.models.build_model``.
 
@@ -110,9 +122,18 @@ class TrackerNet(nn.Module):
         search_size: int = 320,
         template_factor: float = 2.0,
         search_factor: float = 5.0,
+        optional_modalities: tuple[str, ...] = (),
     ) -> None:
         super().__init__()
         self.modalities: tuple[str, ...] = tuple(streams)
+        bad = [m for m in optional_modalities if m not in self.modalities[1:]]
+        if bad:
+            raise ValueError(
+                f"optional modalities {bad}: each must be a modality of the model other than "
+                f"its first ({list(self.modalities)})"
+            )
+        #: modalities a frame may lack (the model was trained with them dropped)
+        self.optional_modalities: tuple[str, ...] = tuple(optional_modalities)
         self.in_channels = dict(in_channels)
         self.streams = nn.ModuleDict(streams)
         self.transformer = transformer
@@ -153,10 +174,32 @@ class TrackerNet(nn.Module):
                     f"{size}), got {tuple(x.shape)}"
                 )
 
+    def _absent(self, present: dict[str, torch.Tensor] | None) -> dict[str, torch.Tensor]:
+        """``{modality: (B,) bool}`` True where that modality's crop is absent (only those)."""
+        if not present:
+            return {}
+        out = {}
+        for m, flags in present.items():
+            if m not in self.modalities:
+                raise ValueError(f"present: {m!r} is not a modality of the model")
+            absent = ~flags.to(torch.bool).reshape(-1)
+            if m == self.modalities[0] and bool(absent.any()):
+                raise ValueError(f"present: the first modality {m!r} can never be absent")
+            if bool(absent.any()):
+                out[m] = absent
+        return out
+
     def _tokens(
-        self, images: dict[str, torch.Tensor], mask: torch.Tensor | None
+        self,
+        images: dict[str, torch.Tensor],
+        mask: torch.Tensor | None,
+        present: dict[str, torch.Tensor] | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
-        """One crop per modality → tokens, pos ``(M·HW, B, D)`` and mask ``(B, M·HW)`` or None."""
+        """One crop per modality → tokens, pos ``(M·HW, B, D)`` and mask ``(B, M·HW)`` or None.
+
+        Tokens of an absent modality (``present[m]`` False) are masked like padding.
+        """
+        absent = self._absent(present)
         toks, poss, masks = [], [], []
         for i, m in enumerate(self.modalities):
             feat = self.streams[m](images[m])
@@ -177,25 +220,38 @@ class TrackerNet(nn.Module):
             # Row-major tokens (k = r·W + c), sequence-first, as STARK's ``adjust``.
             toks.append(feat.flatten(2).permute(2, 0, 1))
             poss.append(pos)
-            masks.append(fmask.flatten(1) if fmask is not None else None)
+            kmask = fmask.flatten(1) if fmask is not None else None
+            if m in absent:
+                # after the positions: those stay the padding-aware ones of a present crop
+                gone = absent[m].to(feat.device)[:, None].expand(batch, height * width)
+                kmask = gone if kmask is None else kmask | gone
+            masks.append(kmask)
         cat_mask = None
-        if mask is not None:
-            cat_mask = torch.cat([mk for mk in masks if mk is not None], dim=1)
+        if any(mk is not None for mk in masks):
+            cat_mask = torch.cat(
+                [mk if mk is not None else torch.zeros_like(masks_ref(masks)) for mk in masks],
+                dim=1,
+            )
         return torch.cat(toks, 0), torch.cat(poss, 0), cat_mask
 
     def encode_template(
-        self, template: dict[str, torch.Tensor], template_mask: torch.Tensor | None = None
+        self,
+        template: dict[str, torch.Tensor],
+        template_mask: torch.Tensor | None = None,
+        present: dict[str, torch.Tensor] | None = None,
     ) -> TemplateCache:
         """Encode the template crop(s) once.
 
         Args:
             template: per modality ``(B, C, Ht, Wt)`` (fills every slot) or ``(B, T, C, Ht, Wt)``.
             template_mask: ``(B, Ht, Wt)`` or ``(B, T, Ht, Wt)`` bool, True = padded pixel.
+            present: ``{modality: (B,) bool}``, False = that crop is absent (every slot); a
+                modality not named is present.
         """
         self._check(template, self.template_size, "template")
         first = template[self.modalities[0]]
         if first.dim() == 4:
-            tok, pos, mask = self._tokens(template, template_mask)
+            tok, pos, mask = self._tokens(template, template_mask, present)
             n = self.num_templates
             # Encoded once and shared by every slot: identical to encoding duplicates.
             return TemplateCache((tok,) * n, (pos,) * n, (mask,) * n)
@@ -207,6 +263,7 @@ class TrackerNet(nn.Module):
             self._tokens(
                 {m: template[m][:, t] for m in self.modalities},
                 template_mask[:, t] if template_mask is not None else None,
+                present,
             )
             for t in range(self.num_templates)
         ]
@@ -218,12 +275,13 @@ class TrackerNet(nn.Module):
         slot: int,
         template: dict[str, torch.Tensor],
         template_mask: torch.Tensor | None = None,
+        present: dict[str, torch.Tensor] | None = None,
     ) -> TemplateCache:
         """A new cache with slot ``slot`` re-encoded from ``(B, C, Ht, Wt)`` crops (STARK-ST)."""
         if not 0 <= slot < self.num_templates:
             raise ValueError(f"template slot {slot} out of range 0..{self.num_templates - 1}")
         self._check(template, self.template_size, "template")
-        tok, pos, mask = self._tokens(template, template_mask)
+        tok, pos, mask = self._tokens(template, template_mask, present)
 
         def put(seq: tuple, value: object) -> tuple:
             return (*seq[:slot], value, *seq[slot + 1 :])
@@ -241,6 +299,7 @@ class TrackerNet(nn.Module):
         search: dict[str, torch.Tensor],
         search_mask: torch.Tensor | None = None,
         window: torch.Tensor | None = None,
+        present: dict[str, torch.Tensor] | None = None,
     ) -> dict[str, torch.Tensor]:
         """Track one search crop against cached templates.
 
@@ -250,6 +309,8 @@ class TrackerNet(nn.Module):
             search_mask: ``(B, Hs, Ws)`` bool, True = padded pixel, or ``None`` (no padding).
             window: centre head only: ``(Hs/16, Ws/16)`` weights on the heat map before its
                 maximum is taken (the tracker's motion prior); ignored by the corner head.
+            present: ``{modality: (B,) bool}``, False = that search crop is absent: its tokens
+                are masked and its map is left out of the merge.
 
         Returns:
             ``boxes`` ``(B, 4)`` cx, cy, w, h normalised to the search crop; ``boxes_xyxy``
@@ -259,7 +320,7 @@ class TrackerNet(nn.Module):
             for the loss.
         """
         self._check(search, self.search_size, "search")
-        x_tok, x_pos, x_mask = self._tokens(search, search_mask)
+        x_tok, x_pos, x_mask = self._tokens(search, search_mask, present)
         # Templates first, search last (STARK's merge_template_search): the heads read the tail.
         src = torch.cat([*cache.tokens, x_tok], 0)
         pos = torch.cat([*cache.pos, x_pos], 0)
@@ -289,7 +350,14 @@ class TrackerNet(nn.Module):
             att = part @ query.unsqueeze(-1)
             opt = (part * att).transpose(1, 2)
             maps.append(opt.reshape(opt.shape[0], self.d_model, side, side))
-        merged = self.merge(maps)
+        absent = self._absent(present)
+        keep = None
+        if absent:
+            keep = [
+                ~absent[m] if m in absent else torch.ones_like(next(iter(absent.values())))
+                for m in self.modalities
+            ]
+        merged = self.merge(maps, keep)
         extra: dict[str, torch.Tensor] = {}
         if isinstance(self.box_head, CenterHead):
             logits, size, offset = self.box_head(merged)
@@ -319,8 +387,9 @@ class TrackerNet(nn.Module):
         search: dict[str, torch.Tensor],
         template_mask: torch.Tensor | None = None,
         search_mask: torch.Tensor | None = None,
+        template_present: dict[str, torch.Tensor] | None = None,
+        search_present: dict[str, torch.Tensor] | None = None,
     ) -> dict[str, torch.Tensor]:
         """``encode_template`` + ``forward_search`` (training path); see those for shapes."""
-        return self.forward_search(
-            self.encode_template(template, template_mask), search, search_mask
-        )
+        cache = self.encode_template(template, template_mask, template_present)
+        return self.forward_search(cache, search, search_mask, present=search_present)

@@ -22,6 +22,7 @@ target wherever the heat map alone hesitates; nothing is held or rejected outrig
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from typing import Any
@@ -45,6 +46,8 @@ from .base import Tracker
 from .localize import Localization, localize
 
 __all__ = ["DEPTH_GROWTH_M", "DEPTH_WINDOW_FLOOR", "NetTracker"]
+
+log = logging.getLogger(__name__)
 
 #: depth-window tolerance growth per frame without a confirmed depth: a walking person covers up
 #: to about 2.5 m/s, i.e. 0.1 m per frame at 25 fps
@@ -111,6 +114,10 @@ class NetTracker(Tracker):
         #: network modality → the frame modality its image is read from
         self._sources = {m: rgb_source if m == "rgb" else m for m in net.modalities}
         self.modalities = tuple(dict.fromkeys(self._sources.values()))
+        #: modalities the network can do without (trained with them dropped): a frame lacking
+        #: one, or a depth frame without a single return, is tracked with that stream masked
+        self._optional = frozenset(getattr(net, "optional_modalities", ()))
+        self._absent_logged = False
         self.update_interval = int(update_interval)
         self.update_threshold = float(update_threshold)
         self.lost_threshold = float(lost_threshold)
@@ -142,17 +149,54 @@ class NetTracker(Tracker):
         self._lost = 0
         #: seconds spent inside the network on the last frame (for the overhead benchmark)
         self.last_net_time_s = 0.0
+        self._present: dict[str, torch.Tensor] | None = None
+
+    def _absent(self, frame: Frame, frames: dict[str, np.ndarray | None]) -> set[str]:
+        """The modalities this frame lacks, all optional (logged once per sequence).
+
+        Raises:
+            ValueError: the frame lacks a modality the network cannot do without.
+        """
+        missing = [m for m, v in frames.items() if v is None and m not in self._optional]
+        if missing:
+            raise ValueError(
+                f"net tracker: frame {frame.index} lacks {missing}; the model needs "
+                f"{list(m for m in self.modalities if m not in self._optional)}"
+            )
+        absent = {m for m, v in frames.items() if v is None}
+        depth = frames.get("depth")
+        if "depth" in self._optional and depth is not None and not np.any(depth > 0):
+            absent.add("depth")  # a LiDAR dropout: not a single return in the frame
+        if absent and not self._absent_logged:
+            self._absent_logged = True
+            name = self.meta.name if self.meta is not None else "sequence"
+            log.warning(
+                "%s: frame %d has no %s; tracking on without it (logged once per sequence)",
+                name,
+                frame.index,
+                "/".join(sorted(absent)),
+            )
+        return absent
 
     def _inputs(
         self, frame: Frame, params: CropParams
     ) -> tuple[dict[str, torch.Tensor], torch.Tensor | None]:
         frames = {m: frame.get(m) for m in self.modalities}
-        missing = [m for m, v in frames.items() if v is None]
-        if missing:
-            raise ValueError(
-                f"net tracker: frame {frame.index} lacks {missing}; the model needs "
-                f"{list(self.modalities)}"
-            )
+        absent = self._absent(frame, frames)
+        if absent:
+            shape = frames[self.modalities[0]].shape[:2]  # type: ignore[union-attr]
+            frames = {
+                m: np.zeros(shape, np.float32) if m in absent else v for m, v in frames.items()
+            }
+        #: per network modality, False where this frame lacks it (None: all present)
+        self._present = (
+            {
+                m: torch.tensor([src not in absent], device=self.device)
+                for m, src in self._sources.items()
+            }
+            if absent
+            else None
+        )
         images = {
             m: tir_as_rgb8(frames[src]) if m == "rgb" and src == "tir" else frames[src]
             for m, src in self._sources.items()
@@ -175,8 +219,12 @@ class NetTracker(Tracker):
 
     @torch.inference_mode()
     def _initialize(self, frame: Frame, box_xywh: np.ndarray) -> None:
+        self._absent_logged = False
         template, mask = self._template(frame, box_xywh)
-        self._cache = self.net.encode_template(template, mask)
+        if self._present is not None:
+            self._cache = self.net.encode_template(template, mask, self._present)
+        else:
+            self._cache = self.net.encode_template(template, mask)
         self._state = box_xywh.copy()
         self._frame_id = 0
         self._lost = 0
@@ -201,10 +249,12 @@ class NetTracker(Tracker):
             if weights is not None:
                 window = weights if window is None else window * weights
         t0 = time.perf_counter()
+        kwargs: dict[str, Any] = {}
         if window is not None:
-            out = self.net.forward_search(self._cache, search, mask, window=window)
-        else:
-            out = self.net.forward_search(self._cache, search, mask)
+            kwargs["window"] = window
+        if self._present is not None:
+            kwargs["present"] = self._present
+        out = self.net.forward_search(self._cache, search, mask, **kwargs)
         box_norm = out["boxes"][0].detach().float().cpu().numpy()
         logits = out.get("score_logits")
         score = 1.0 if logits is None else float(torch.sigmoid(logits.reshape(-1)[0]).cpu())
@@ -232,7 +282,11 @@ class NetTracker(Tracker):
         ):
             # STARK-ST crops the new template around the clipped box it reports
             template, tmask = self._template(frame, box)
-            self._cache = self.net.update_template(self._cache, 1, template, tmask)
+            present = self._present
+            if present is not None:
+                self._cache = self.net.update_template(self._cache, 1, template, tmask, present)
+            else:
+                self._cache = self.net.update_template(self._cache, 1, template, tmask)
         return box.copy(), score
 
     def _follow(self, frame: Frame, box: np.ndarray) -> None:

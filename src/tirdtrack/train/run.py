@@ -184,10 +184,13 @@ def train(
         init_summary = apply_init(model, init, cfg.train.init_parts, cfg.train.init_streams)
     geometry = CropGeometry.from_model(model)
     modalities = tuple(model.modalities)
+    optional = tuple(getattr(model, "optional_modalities", ()))
+    # sequences may lack the optional modalities (thermal-only real video for TIR-D)
+    required = tuple(m for m in modalities if m not in optional)
     base = Path(base_dir) if base_dir is not None else None
     if info.distributed and not info.is_main:
         dist.barrier()  # rank 0 fills missing simulator caches first; the others then read them
-    datasets, weights = load_datasets(cfg.data.train, modalities, base, sim_generator)
+    datasets, weights = load_datasets(cfg.data.train, required, base, sim_generator)
     negative = 0.5 if cfg.train.stage == "score" and cfg.data.negative_prob == 0 else None
     train_set = build_pair_dataset(
         cfg.data,
@@ -200,11 +203,12 @@ def train(
         cfg.train.seed,
         train=True,
         negative_prob=negative,
+        optional=optional,
     )
     val_set = None
     val_sequences: list = []
     if cfg.data.val:
-        vd, vw = load_datasets(cfg.data.val, modalities, base, sim_generator)
+        vd, vw = load_datasets(cfg.data.val, required, base, sim_generator)
         val_set = build_pair_dataset(
             cfg.data,
             vd,
@@ -216,6 +220,7 @@ def train(
             cfg.train.seed + 1,
             train=False,
             negative_prob=negative,
+            optional=optional,
         )
         val_sequences = [s for d in vd for s in d]
     if info.distributed and info.is_main:

@@ -304,6 +304,15 @@ class Trainer:
         self, batch: dict[str, Any], net: nn.Module | None = None
     ) -> dict[str, torch.Tensor]:
         net = self.net if net is None else net
+        if "search_present" in batch:  # a model with optional modalities (modality dropout)
+            return net(
+                batch["template"],
+                batch["search"],
+                batch["template_mask"],
+                batch["search_mask"],
+                batch["template_present"],
+                batch["search_present"],
+            )
         return net(batch["template"], batch["search"], batch["template_mask"], batch["search_mask"])
 
     def step(self, batch: dict[str, Any]) -> dict[str, float]:
