@@ -88,9 +88,10 @@ def hituav_pair_iou(model_path: str, n_pairs: int = 512, seed: int = 0) -> float
     seqs = read_coco_sequences(SHARED / "hituav_person" / "val.json")
     # the fast family's training jitter (base_fast.yaml): the target may sit off the crop centre
     data_cfg = DataConfig(search_jitter=JitterConfig(3.6, 0.5))
-    modalities = tuple(m for m in net.modalities if m == "tir")
-    if modalities != tuple(net.modalities):
-        return math.nan  # a TIR-D model needs the depth-absent path; pairs are thermal only
+    modalities = tuple(net.modalities)
+    optional = tuple(getattr(net, "optional_modalities", ()))
+    if any(m != "tir" and m not in optional for m in modalities):
+        return math.nan  # a model that needs depth: the pairs are thermal only
     ds = build_pair_dataset(
         data_cfg,
         [seqs],
@@ -102,6 +103,7 @@ def hituav_pair_iou(model_path: str, n_pairs: int = 512, seed: int = 0) -> float
         seed,
         train=False,
         negative_prob=0.0,
+        optional=optional,
     )
     ious = []
     with torch.inference_mode():
@@ -109,7 +111,12 @@ def hituav_pair_iou(model_path: str, n_pairs: int = 512, seed: int = 0) -> float
             items = [ds[i] for i in range(start, min(start + 32, n_pairs))]
             batch = torch.utils.data.default_collate(items)
             out = net(
-                batch["template"], batch["search"], batch["template_mask"], batch["search_mask"]
+                batch["template"],
+                batch["search"],
+                batch["template_mask"],
+                batch["search_mask"],
+                batch.get("template_present"),
+                batch.get("search_present"),
             )
             gt = gt_xyxy_clamped(batch["search_box"].float())
             ious.append(torch_box_iou(out["boxes_xyxy"].float(), gt))
