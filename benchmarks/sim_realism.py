@@ -163,6 +163,65 @@ def figures(out: Path) -> None:
     cv2.imwrite(str(out / "sim_rgb.png"), np.hstack([*row, t]))
 
 
+def probe(shared: Path, n_seq: int, sheet: Path | None) -> None:
+    import time
+
+    from tirdtrack.sim.realism import frame_stats, load_real, load_sim, run_probe
+
+    t0 = time.perf_counter()
+    real = load_real(shared)
+    t1 = time.perf_counter()
+    sim = load_sim(range(n_seq))
+    t2 = time.perf_counter()
+    res = run_probe(real, sim)
+    print(
+        f"### Real vs simulated probe (person crops; {len(sim.crops)} simulated crops from "
+        f"{n_seq} sequences; real: " + ", ".join(f"{r.source} {len(r.crops)}" for r in real) + ")\n"
+    )
+    print("| split | balanced accuracy (0.5 = indistinguishable) |")
+    print("|---|---|")
+    for k, v in res.items():
+        print(f"| {k} | {v:.3f} |")
+    print(
+        f"\n(load real {t1 - t0:.0f} s, simulate {t2 - t1:.0f} s, probe "
+        f"{time.perf_counter() - t2:.0f} s)\n"
+    )
+    print("### Image statistics (8-bit video at 256×192, median over frames)\n")
+    sets = [*real, sim]
+    stats = [frame_stats(c) for c in sets]
+    print("| statistic | " + " | ".join(c.source for c in sets) + " |")
+    print("|---|" + "---|" * len(sets))
+    for key in stats[0]:
+        print(f"| {key} | " + " | ".join(f"{s[key]:.3f}" for s in stats) + " |")
+    print()
+    if sheet is not None:
+        contact_sheet(real, sim, sheet)
+
+
+def contact_sheet(real: list, sim, out: Path, per_row: int = 4) -> None:
+    """Rows of 256×192 frames: one row per real source, then simulated rows (labelled)."""
+    import cv2
+
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    rows = []
+    for cs in [*real, sim, sim]:
+        pick = np.linspace(0, len(cs.frames) - 1, per_row).astype(int)
+        if cs is sim and rows and len(rows) > len(real):
+            pick = np.linspace(len(cs.frames) // (2 * per_row), len(cs.frames) - 1, per_row)
+            pick = pick.astype(int)
+        tiles = []
+        for i in pick:
+            t = cv2.cvtColor(cs.frames[i], cv2.COLOR_GRAY2BGR)
+            cv2.putText(t, cs.source, (4, 12), font, 0.4, (0, 220, 255), 1)
+            tiles.append(t)
+        rows.append(np.hstack(tiles))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    img = cv2.resize(np.vstack(rows), None, fx=0.75, fy=0.75, interpolation=cv2.INTER_AREA)
+    tmp = out.with_name(out.stem + ".partial.png")
+    cv2.imwrite(str(tmp), img, [cv2.IMWRITE_PNG_COMPRESSION, 9])
+    tmp.replace(out)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
@@ -171,7 +230,15 @@ def main() -> None:
     ap.add_argument(
         "--figures", type=Path, metavar="DIR", help="also write sim_scenarios.png, sim_rgb.png"
     )
+    ap.add_argument("--probe", action="store_true", help="real-vs-simulated probe and statistics")
+    ap.add_argument("--sim-sequences", type=int, default=36, metavar="N")
+    ap.add_argument("--contact-sheet", type=Path, metavar="PNG")
+    ap.add_argument("--no-lidar", action="store_true", help="skip the LiDAR tables")
     args = ap.parse_args()
+    if args.probe:
+        probe(args.shared, args.sim_sequences, args.contact_sheet)
+    if args.no_lidar:
+        return
     if args.figures:
         figures(args.figures)
     fill_and_spacing()

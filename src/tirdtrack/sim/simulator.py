@@ -594,8 +594,11 @@ class Simulator:
     def frame_t_ns(self, index: int) -> int:
         return round(index * 1e9 / self.rig.fps)
 
-    def frame(self, index: int, synced: SyncedPoints | None = None) -> SimFrame:
-        """Render frame ``index`` (any order; the AGC adapts in call order)."""
+    def thermal_frame(self, index: int) -> SimFrame:
+        """Frame ``index`` without the LiDAR (empty ``depth_m`` and points): camera only."""
+        return self._camera_frame(index)[0]
+
+    def _camera_frame(self, index: int) -> tuple[SimFrame, dict]:
         t_ns = self.frame_t_ns(index)
         t_s = t_ns * 1e-9
         cam = self.render_camera(t_s)
@@ -623,6 +626,30 @@ class Simulator:
             box = np.array(
                 [cols[0], rows[0], cols[-1] + 1 - cols[0], rows[-1] + 1 - rows[0]], dtype=np.float64
             )
+        H, W = tir.shape
+        f = SimFrame(
+            index,
+            t_ns,
+            tir,
+            None if self._agc is None else self._agc(tir),
+            np.zeros((H, W), np.float32),
+            cam["depth"],
+            cam["ids"],
+            box,
+            float(frac),
+            n_vis,
+            n_alone,
+            xyz,
+            cam["temp"],
+            np.zeros((0, 3), np.float32),
+            np.zeros(0, np.int64),
+        )
+        return f, cam
+
+    def frame(self, index: int, synced: SyncedPoints | None = None) -> SimFrame:
+        """Render frame ``index`` (any order; the AGC adapts in call order)."""
+        f, cam = self._camera_frame(index)
+        t_ns = f.t_ns
         if synced is None:
             synced = next(iter(self.synced([index])))
         xyz_l = synced.xyz
@@ -636,31 +663,16 @@ class Simulator:
             max_range_m=self.rig.lidar.max_range_m,
             parallax_filter=self.rig.parallax_filter,
         )
-        rgb = None
         if self.rgb_lighting is not None:
             from .rgb import render_rgb
 
-            rgb = render_rgb(
+            f.rgb = render_rgb(
                 self, cam, self.rgb_lighting, np.random.default_rng([self.seed, _STREAM_RGB, index])
             )
-        return SimFrame(
-            index,
-            t_ns,
-            tir,
-            None if self._agc is None else self._agc(tir),
-            depth.astype(np.float32),
-            cam["depth"],
-            cam["ids"],
-            box,
-            float(frac),
-            n_vis,
-            n_alone,
-            xyz,
-            cam["temp"],
-            np.asarray(xyz_l, np.float32),
-            synced.dt_ns,
-            rgb,
-        )
+        f.depth_m = depth.astype(np.float32)
+        f.lidar_xyz = np.asarray(xyz_l, np.float32)
+        f.lidar_dt_ns = synced.dt_ns
+        return f
 
     def frames(self, n_frames: int) -> Iterator[SimFrame]:
         """Frames ``0..n_frames-1`` in order (the LiDAR is cast once per sweep)."""
