@@ -104,6 +104,10 @@ class ThermalSensor:
         fpn_pixel_k, fpn_column_k: residual fixed-pattern offsets, 1σ, kelvin.
         psf_sigma_px: Gaussian optics blur, pixels.
         vignetting: relative radiance loss at the image corners (``1 − a·r²``, r = 1 at a corner).
+        psf_tail, psf_tail_sigma_px: share and width of the point-spread function's wide tail
+            (scatter in the germanium optics: the glow around hot objects).
+        fpn_shading_k: 1σ of the residual low-frequency shading (a smooth, sequence-fixed
+            offset field left over after the shutter correction), kelvin.
     """
 
     netd_k: float = 0.04
@@ -111,13 +115,21 @@ class ThermalSensor:
     fpn_column_k: float = 0.02
     psf_sigma_px: float = 0.7
     vignetting: float = 0.015
+    psf_tail: float = 0.0
+    psf_tail_sigma_px: float = 6.0
+    fpn_shading_k: float = 0.0
 
     def fixed_pattern(self, height: int, width: int, rng: np.random.Generator) -> np.ndarray:
         """``(H, W)`` float32 kelvin offsets, drawn once per sequence (the camera's FPN)."""
         pix = rng.standard_normal((height, width), dtype=np.float32) * np.float32(self.fpn_pixel_k)
         # Bolometer arrays are read out per column, so residual offsets have a column stripe.
         col = rng.standard_normal((1, width), dtype=np.float32) * np.float32(self.fpn_column_k)
-        return pix + col
+        out = pix + col
+        if self.fpn_shading_k > 0:
+            coarse = rng.standard_normal((4, 5)).astype(np.float32)
+            smooth = cv2.resize(coarse, (width, height), interpolation=cv2.INTER_CUBIC)
+            out += smooth * np.float32(self.fpn_shading_k / max(float(smooth.std()), 1e-6))
+        return out
 
     def vignetting_gain(self, height: int, width: int) -> np.ndarray:
         yy, xx = np.mgrid[0:height, 0:width].astype(np.float32)
@@ -137,6 +149,12 @@ class ThermalSensor:
         # Optics blur and vignetting act on the photon flux, so on radiance, not on temperature:
         # a hot face next to a cool wall blurs towards the mean radiance, not the mean °C.
         L = cv2.GaussianBlur(radiance, (0, 0), self.psf_sigma_px, borderType=cv2.BORDER_REFLECT)
+        if self.psf_tail > 0:
+            wide = cv2.GaussianBlur(
+                radiance, (0, 0), self.psf_tail_sigma_px, borderType=cv2.BORDER_REFLECT
+            )
+            a = np.float32(self.psf_tail)
+            L = (1 - a) * L + a * wide
         temp_c = radiance_to_temp_c(L * vignetting_gain)
         # Detector noise is specified as an NETD, i.e. in kelvin at the scene: add it there.
         noise = rng.standard_normal(temp_c.shape, dtype=np.float32) * np.float32(self.netd_k)
@@ -155,9 +173,18 @@ class AgcState:
     """
 
     def __init__(
-        self, alpha: float = 0.2, plateau: float = 0.02, linear_mix: float = 0.3, bins: int = 256
+        self,
+        alpha: float = 0.2,
+        plateau: float = 0.02,
+        linear_mix: float = 0.3,
+        bins: int = 256,
+        detail_gain: float = 0.0,
+        detail_sigma_px: float = 1.5,
     ) -> None:
         self.alpha, self.plateau, self.linear_mix, self.bins = alpha, plateau, linear_mix, bins
+        #: digital detail enhancement (FLIR "DDE", HIKMICRO "detail"): the video's high-pass
+        #: is boosted by this gain, sharpening edges and ringing dark around hot objects.
+        self.detail_gain, self.detail_sigma_px = detail_gain, detail_sigma_px
         self._edges: np.ndarray | None = None
         self._lut: np.ndarray | None = None
 
@@ -176,5 +203,8 @@ class AgcState:
         else:
             self._edges = self._edges + self.alpha * (edges - self._edges)
             self._lut = self._lut + self.alpha * (lut - self._lut)
-        out = np.interp(counts.astype(np.float32), self._edges, self._lut)
-        return np.rint(out).astype(np.uint8)
+        out = np.interp(counts.astype(np.float32), self._edges, self._lut).astype(np.float32)
+        if self.detail_gain > 0:
+            base = cv2.GaussianBlur(out, (0, 0), self.detail_sigma_px, borderType=cv2.BORDER_REFLECT)
+            out = out + np.float32(self.detail_gain) * (out - base)
+        return np.clip(np.rint(out), 0, 255).astype(np.uint8)

@@ -27,6 +27,7 @@ __all__ = [
     "Scenario",
     "ScenarioSpec",
     "build_scenario",
+    "draw_camera",
     "sequence_seed",
     "suite_plan",
 ]
@@ -71,6 +72,10 @@ class ScenarioSpec:
     params: dict[str, Any] = field(default_factory=dict)
     #: expected (min, max) of target-minus-background apparent temperature, kelvin
     contrast_k: tuple[float, float] = (1.5, 15.0)
+    #: this sequence's camera: ``viewpoint`` (rig fields the scenario's geometry needs, e.g. an
+    #: elevated mounting), ``thermal`` (sensor fields: blur, noise, fixed pattern) and ``agc``
+    #: (video settings) drawn per sequence; see :func:`draw_camera`
+    camera: dict[str, dict[str, float]] = field(default_factory=dict)
 
     @property
     def target(self) -> Person:
@@ -167,6 +172,7 @@ class _Plan:
     clutter: float = 0.5
     heat_sources: float = 0.5
     extra: list[tuple[AABB, Material]] = field(default_factory=list)
+    viewpoint: dict[str, float] = field(default_factory=dict)
 
 
 def _assemble(
@@ -220,7 +226,45 @@ def _assemble(
     }
     if scene.room_materials[4].specular > 0:
         tags = (*tags, "floor_reflection")
-    return ScenarioSpec(name, scene, plan.robot, tags, p, contrast_k)
+    # The camera is drawn from its own generator (seeded by the scene's) after everything else.
+    camera = draw_camera(np.random.default_rng(int(rng.integers(1 << 62))))
+    if plan.viewpoint:
+        camera["viewpoint"] = dict(plan.viewpoint)
+        p.update({k: round(v, 3) for k, v in plan.viewpoint.items()})
+    return ScenarioSpec(name, scene, plan.robot, tags, p, contrast_k, camera)
+
+
+def draw_camera(rng: np.random.Generator) -> dict[str, dict[str, float]]:
+    """Per-sequence camera variation: focus, optics scatter, noise, fixed pattern, AGC style.
+
+    Real uncooled cores differ from unit to unit and from setting to setting: a slightly
+    defocused lens, more or less residual non-uniformity after the shutter correction, a
+    plateau-equalised video with or without digital detail enhancement. Training over the
+    spread keeps a model from learning one camera.
+    """
+
+    def u(a: float, b: float) -> float:
+        return round(float(rng.uniform(a, b)), 4)
+
+    return {
+        "thermal": {
+            "psf_sigma_px": u(0.55, 1.4),
+            "psf_tail": u(0.02, 0.09),
+            "psf_tail_sigma_px": u(3.0, 9.0),
+            "netd_k": u(0.03, 0.08),
+            "fpn_pixel_k": u(0.02, 0.08),
+            "fpn_column_k": u(0.01, 0.06),
+            "fpn_shading_k": u(0.0, 0.4),
+            "vignetting": u(0.01, 0.06),
+        },
+        "agc": {
+            "alpha": u(0.1, 0.3),
+            "plateau": u(0.005, 0.05),
+            "linear_mix": u(0.05, 0.5),
+            "detail_gain": u(0.0, 2.0) if rng.random() < 0.8 else 0.0,
+            "detail_sigma_px": u(1.0, 2.5),
+        },
+    }
 
 
 def _distractor(

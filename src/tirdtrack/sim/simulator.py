@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -62,6 +62,9 @@ class Rig:
         lidar_offset_m: LiDAR optical centre relative to the camera's, base axes (x forward,
             y left, z up); default 10 cm to the left, i.e. beside the camera.
         parallax_filter: passed to ``points_to_depth`` for the dataset's depth maps.
+        vary_camera: apply the scenario's per-sequence camera variation (focus, noise, fixed
+            pattern, AGC style; ``ScenarioSpec.camera``) on top of ``thermal``. A scenario's
+            viewpoint (an elevated mounting) applies either way.
     """
 
     width: int = 256
@@ -75,6 +78,19 @@ class Rig:
     parallax_filter: bool = True
     lidar: Vlp16 = field(default_factory=Vlp16)
     thermal: ThermalSensor = field(default_factory=ThermalSensor)
+    vary_camera: bool = True
+    agc: dict = field(default_factory=dict)
+
+    def for_scenario(self, camera: dict) -> Rig:
+        """This rig with a scenario's camera (``ScenarioSpec.camera``) applied."""
+        rig = self
+        if camera.get("viewpoint"):
+            rig = replace(rig, **camera["viewpoint"])
+        if self.vary_camera and camera.get("thermal"):
+            rig = replace(rig, thermal=replace(rig.thermal, **camera["thermal"]))
+        if self.vary_camera and camera.get("agc"):
+            rig = replace(rig, agc={**camera["agc"], **rig.agc})
+        return rig
 
     def camera(self) -> PinholeCamera:
         return PinholeCamera.from_fov(self.width, self.height, self.hfov_deg, self.dist)
@@ -120,7 +136,12 @@ class Rig:
                 "fpn_column_k": th.fpn_column_k,
                 "psf_sigma_px": th.psf_sigma_px,
                 "vignetting": th.vignetting,
+                "psf_tail": th.psf_tail,
+                "psf_tail_sigma_px": th.psf_tail_sigma_px,
+                "fpn_shading_k": th.fpn_shading_k,
             },
+            "agc": dict(self.agc),
+            "vary_camera": self.vary_camera,
         }
 
 
@@ -188,7 +209,7 @@ class Simulator:
         agc: bool = True,
     ) -> None:
         self.spec = spec
-        self.rig = rig or Rig()
+        self.rig = (rig or Rig()).for_scenario(spec.camera)
         self.seed = int(seed)
         self.rgb_lighting = rgb_lighting
         self.camera = self.rig.camera()
@@ -212,7 +233,7 @@ class Simulator:
             H, W, np.random.default_rng([self.seed, _STREAM_FPN])
         )
         self._vig = self.rig.thermal.vignetting_gain(H, W)
-        self._agc = AgcState() if agc else None
+        self._agc = AgcState(**self.rig.agc) if agc else None
         self._static_cache: tuple | None = None
         self._grid_cache: RayGrid | None = None
         self._sector_cache: dict[tuple[int, int], np.ndarray] = {}

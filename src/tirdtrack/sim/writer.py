@@ -83,6 +83,7 @@ def simulate_sequence(
     rig = rig or Rig()
     spec = build_scenario(scenario, seed, n_frames / rig.fps)
     sim = Simulator(spec, rig, seed, rgb, agc=raw)
+    rig = sim.rig  # with the scenario's camera applied: what meta.json records
     H, W = rig.height, rig.width
     tir = np.empty((n_frames, H, W), np.uint16)
     # Depth is held as the uint16 millimetres it is stored as (half the memory of float32);
