@@ -54,7 +54,7 @@ def test_random_people_are_warmer_than_the_room_and_insulation_cools_clothes() -
         for _ in range(20):
             p = random_person(rng, ambient)
             assert p.face_c > p.upper_c > ambient and p.lower_c > ambient
-            assert 1.55 <= p.height_m <= 1.95
+            assert 1.0 <= p.height_m <= 1.98  # children (10 %) to tall adults
     thin = random_person(np.random.default_rng(1), 21.0, insulation=0.0)
     thick = random_person(np.random.default_rng(1), 21.0, insulation=1.0)
     assert thick.upper_c < thin.upper_c

@@ -12,11 +12,12 @@ from tirdtrack.sim.scenarios import SCENARIOS, build_scenario, sequence_seed, su
 
 
 def test_suite_is_balanced_and_deterministic() -> None:
-    plan = suite_plan("train", 3, 18)
+    n = 2 * len(SCENARIOS)
+    plan = suite_plan("train", 3, n)
     assert Counter(s for _, s, _ in plan) == {name: 2 for name in SCENARIOS}
-    assert plan == suite_plan("train", 3, 18)
+    assert plan == suite_plan("train", 3, n)
     # Another suite seed: other sequence seeds (other scenes), still balanced.
-    other = suite_plan("train", 4, 18)
+    other = suite_plan("train", 4, n)
     assert not {s for _, _, s in plan} & {s for _, _, s in other}
     assert Counter(s for _, s, _ in other) == {name: 2 for name in SCENARIOS}
     assert all(name.startswith("train_") and name.endswith(scn) for name, scn, _ in plan)
@@ -45,8 +46,8 @@ def test_people_stay_in_the_room_and_clear_of_furniture(name: str) -> None:
         boxes = [
             p
             for p, m in spec.scene.objects
-            if isinstance(p, AABB) and m.name != "seat" and p.lo[2] < 1.0
-        ]  # floor-standing things a walker could run into
+            if isinstance(p, AABB) and m.name != "seat" and p.lo[2] < 1.0 and p.hi[2] > 0.05
+        ]  # floor-standing things a walker could run into (not roads painted on the ground)
         for person in spec.scene.people:
             for t in np.arange(0.0, 10.0, 0.1):
                 pose = person.trajectory.pose(float(t))

@@ -11,7 +11,7 @@ from tirdtrack.sim.people import Person, PersonSpec, Trajectory
 from tirdtrack.sim.radiometry import tir_encoding
 from tirdtrack.sim.raycast import AABB
 from tirdtrack.sim.scenarios import SCENARIOS, RobotPath, ScenarioSpec, build_scenario
-from tirdtrack.sim.scene import Material, build_room, finalize
+from tirdtrack.sim.scene import ROOM_KINDS, Material, build_room, finalize
 from tirdtrack.sim.simulator import PERSON_ID0, Rig, Simulator
 
 SMALL = Rig(width=128, height=96)
@@ -39,13 +39,26 @@ def test_every_scenario_renders(name: str) -> None:
     spec = build_scenario(name, 5, 1.0)
     sim = Simulator(spec, SMALL, seed=5)
     frames = list(sim.frames(3))
+    indoor = spec.scene.kind in ROOM_KINDS
+    elevated = "elevated" in spec.tags
     for f in frames:
         assert f.tir.shape == (96, 128) and f.tir.dtype == np.uint16
         assert f.agc.dtype == np.uint8
         temp = tir_encoding().counts_to_c(f.tir)
-        assert 5.0 < float(np.median(temp)) < 40.0
-        assert 0.05 < float((f.depth_m > 0).mean()) < 0.3  # 4× the 256×192 fill at half size
-        assert float((f.depth_true_m > 0).mean()) == 1.0  # a closed room: every ray hits
+        if indoor:
+            assert 5.0 < float(np.median(temp)) < 40.0
+            assert 0.05 < float((f.depth_m > 0).mean()) < 0.3  # 4× the 256×192 fill at half size
+            assert float((f.depth_true_m > 0).mean()) == 1.0  # a closed room: every ray hits
+        else:
+            # Outdoors the sky has no depth and no LiDAR return; an elevated camera looks down
+            # below the VLP-16's ±15° (few or no points in the image), but sees ground.
+            sky = f.depth_true_m == 0
+            assert not sky.any() or float(np.median(temp[sky])) < spec.scene.ambient_c - 2.0
+            assert float((f.depth_m > 0).mean()) < 0.3
+            if elevated:
+                assert float(sky.mean()) < 0.5
+            else:
+                assert float((f.depth_m > 0).mean()) > 0.0
         _check_box(f)
     assert spec.target is spec.scene.people[0]
     assert name in spec.tags[0] or spec.tags
@@ -112,7 +125,7 @@ def test_target_warmer_than_background_by_scenario_contrast(name: str) -> None:
 
 
 def test_sparse_depth_agrees_with_true_depth() -> None:
-    spec = build_scenario("walk", 2, 1.0)
+    spec = build_scenario("occlusion", 2, 1.0)  # always indoors: LiDAR returns everywhere
     f = Simulator(spec, Rig(), seed=2).frame(3)
     m = f.depth_m > 0
     err = np.abs(f.depth_m[m] - f.depth_true_m[m])

@@ -1,7 +1,7 @@
 """Articulated walkers: body shape, clothing temperatures, paths, a gait cycle, turning and sitting.
 
-A person is 15 primitives (head, neck, torso, pelvis, upper/lower arms, thighs, shins, feet) posed
-from a few joint angles. The walking gait is driven by the distance travelled (phase
+A person is 16 primitives (head, neck, torso, pelvis, upper/lower arms, hands, thighs, shins,
+feet) posed from a few joint angles. The walking gait is driven by the distance travelled (phase
 ``2π·s / stride``), so a standing person does not swing their legs; its amplitude scales with
 speed. Turning follows the direction of motion, smoothed over about half a second, which also
 makes a reversal look like turning on the spot. Sitting blends the hip and knee angles to 90° and
@@ -43,6 +43,8 @@ PARTS = (
     "shin_r",
     "foot_l",
     "foot_r",
+    "hand_l",
+    "hand_r",
 )
 N_PARTS = len(PARTS)
 HEAD = 0
@@ -67,6 +69,7 @@ class PersonSpec:
     shin_c: float = 27.0
     forearm_c: float = 29.0
     shoes_c: float = 25.0
+    hand_c: float = 32.0
     skin_emissivity: float = 0.98
     cloth_emissivity: float = 0.95
     reflectivity: float = 0.35
@@ -95,6 +98,8 @@ class PersonSpec:
                 sh,
                 self.shoes_c,
                 self.shoes_c,
+                self.hand_c,
+                self.hand_c,
             ],
             dtype=np.float32,
         )
@@ -102,6 +107,8 @@ class PersonSpec:
     def part_emissivity(self) -> np.ndarray:
         e = np.full(N_PARTS, self.cloth_emissivity, dtype=np.float32)
         e[[0, 1]] = self.skin_emissivity
+        if self.hand_c > self.upper_c:  # bare hands (no gloves)
+            e[[14, 15]] = self.skin_emissivity
         if self.forearm_c > self.upper_c:  # bare forearms (short sleeves)
             e[[6, 7]] = self.skin_emissivity
         return e
@@ -111,6 +118,7 @@ class PersonSpec:
         rgb[[0, 1]] = self.rgb_skin
         rgb[[3, 8, 9, 10, 11]] = self.rgb_lower
         rgb[[12, 13]] = (0.1, 0.1, 0.1)
+        rgb[[14, 15]] = self.rgb_skin
         if self.forearm_c > self.upper_c:
             rgb[[6, 7]] = self.rgb_skin
         return rgb
@@ -126,17 +134,29 @@ def random_person(
     """
     # Skin temperature follows the room a little (vasodilation in a warm room).
     skin = float(rng.uniform(33.0, 34.5)) + max(0.0, ambient_c - 26.0) * 0.25
-    ins = float(rng.uniform(0.0, 1.0)) if insulation is None else insulation
+    if insulation is None:
+        # Cold air: coats, jackets (outer surface close to the air); warm: shirts.
+        lo = float(np.clip((12.0 - ambient_c) / 14.0, 0.0, 0.7))
+        ins = float(rng.uniform(lo, 1.0))
+    else:
+        ins = insulation
     k_upper = 0.6 - 0.45 * ins
     k_lower = k_upper * float(rng.uniform(0.7, 0.95))
     short_sleeves = bool(rng.random() < 0.35 * (1 - ins))
     upper = ambient_c + k_upper * (skin - ambient_c)
     forearm = skin - 1.0 if short_sleeves else ambient_c + 0.9 * k_upper * (skin - ambient_c)
     cloth = rng.uniform(0.05, 0.8, size=3)
+    child = rng.random() < 0.1
     return PersonSpec(
-        height_m=float(rng.uniform(1.55, 1.95)),
-        width_scale=float(rng.uniform(0.85, 1.2)),
+        height_m=float(rng.uniform(1.0, 1.5) if child else rng.uniform(1.52, 1.98)),
+        width_scale=float(rng.uniform(0.8, 0.95) if child else rng.uniform(0.85, 1.25)),
         face_c=skin + float(rng.uniform(0.3, 1.2)),
+        # Hands run cooler than the face, more so in cold air; gloves in the cold.
+        hand_c=float(
+            ambient_c + 0.9 * k_upper * (skin - ambient_c)
+            if ambient_c < 6.0 and rng.random() < 0.5
+            else skin - float(rng.uniform(0.5, 2.0)) - max(0.0, 18.0 - ambient_c) * 0.2
+        ),
         hair_c=ambient_c + float(rng.uniform(0.35, 0.6)) * (skin - ambient_c),
         neck_c=skin,
         upper_c=float(upper),
@@ -288,12 +308,14 @@ class Person:
             an = _limb(kn, hip_a - knee_a, shin)
             sh = np.array([0.0, sign * sy, shoulder_z])
             el = _limb(sh, -arm_a, 0.186 * h)
-            wr = _limb(el, -arm_a + elbow, 0.2 * h)
+            wr = _limb(el, -arm_a + elbow, 0.16 * h)
+            hd = _limb(wr, -arm_a + elbow, 0.07 * h)
             joints += [
                 (f"thigh_{side}", hj, kn, 0.072 * k * w),
                 (f"shin_{side}", kn, an, 0.05 * k * w),
                 (f"upper_arm_{side}", sh, el, 0.045 * k * w),
                 (f"fore_arm_{side}", el, wr, 0.037 * k * w),
+                (f"hand_{side}", wr, hd, 0.028 * k),
             ]
             joints.append((f"foot_{side}", an, an, 0.0))
         limbs = {name: (j0, j1, r) for name, j0, j1, r in joints}

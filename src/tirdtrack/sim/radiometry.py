@@ -205,6 +205,8 @@ class AgcState:
             self._lut = self._lut + self.alpha * (lut - self._lut)
         out = np.interp(counts.astype(np.float32), self._edges, self._lut).astype(np.float32)
         if self.detail_gain > 0:
-            base = cv2.GaussianBlur(out, (0, 0), self.detail_sigma_px, borderType=cv2.BORDER_REFLECT)
+            base = cv2.GaussianBlur(
+                out, (0, 0), self.detail_sigma_px, borderType=cv2.BORDER_REFLECT
+            )
             out = out + np.float32(self.detail_gain) * (out - base)
         return np.clip(np.rint(out), 0, 255).astype(np.uint8)

@@ -18,7 +18,16 @@ import numpy as np
 
 from .people import Person, PersonSpec, Trajectory, random_person
 from .raycast import AABB
-from .scene import ROOM_KINDS, Material, Scene, build_room, finalize, room_box
+from .scene import (
+    OUTDOOR_KINDS,
+    ROOM_KINDS,
+    Material,
+    Scene,
+    build_outdoor,
+    build_room,
+    finalize,
+    room_box,
+)
 
 __all__ = [
     "SCENARIOS",
@@ -194,15 +203,28 @@ def _assemble(
     ]
     trajs = [plan.target[1]] + [t for _, t in plan.others]
     clear = np.vstack([_path_samples(t.waypoints) for t in trajs] + [plan.robot.waypoints[:, 1:3]])
-    scene = build_room(
-        plan.room.kind,
-        rng,
-        plan.ambient_c,
-        clear,
-        box=plan.room.box,
-        clutter=plan.clutter,
-        heat_sources=plan.heat_sources,
-    )
+    if plan.room.outdoor:
+        scene = build_outdoor(
+            plan.room.kind,
+            rng,
+            plan.ambient_c,
+            clear,
+            sun=plan.room.sun,
+            clutter=plan.clutter,
+            heat_sources=plan.heat_sources,
+        )
+        tags = (*tags, "outdoor", "night" if plan.room.sun == 0 else "day")
+        contrast_k = (-15.0, 35.0)  # a sun-heated road can be warmer than a person
+    else:
+        scene = build_room(
+            plan.room.kind,
+            rng,
+            plan.ambient_c,
+            clear,
+            box=plan.room.box,
+            clutter=plan.clutter,
+            heat_sources=plan.heat_sources,
+        )
     scene.objects.extend(plan.extra)
     # Seated people need something to sit on.
     for _spec, traj in [plan.target, *plan.others]:
@@ -222,6 +244,7 @@ def _assemble(
         "ambient_c": round(plan.ambient_c, 3),
         "n_people": len(scene.people),
         "target_height_m": round(plan.target[0].height_m, 3),
+        **({"sun": round(plan.room.sun, 3)} if plan.room.outdoor else {}),
         **params,
     }
     if scene.room_materials[4].specular > 0:
@@ -300,6 +323,11 @@ class _Room:
 
     kind: str
     box: tuple[tuple[float, float, float], tuple[float, float, float]]
+    sun: float = 0.0
+
+    @property
+    def outdoor(self) -> bool:
+        return self.kind in OUTDOOR_KINDS
 
     @property
     def y_lo(self) -> float:
@@ -315,8 +343,25 @@ class _Room:
 
 
 def _common(
-    rng: np.random.Generator, kind: str | None = None, length_m: float | None = None
+    rng: np.random.Generator,
+    kind: str | None = None,
+    length_m: float | None = None,
+    outdoor_p: float = 0.45,
 ) -> tuple[_Room, float]:
+    """The room (or outdoor area: its walkable part) and the air temperature.
+
+    Without a ``kind``, an outdoor scene with probability ``outdoor_p`` (day or night, any
+    season: −2…32 °C), else one of the rooms (19–24 °C).
+    """
+    if kind is None and rng.random() < outdoor_p:
+        kind = str(rng.choice(OUTDOOR_KINDS))
+    if kind in OUTDOOR_KINDS:
+        night = rng.random() < 0.3
+        sun = 0.0 if night else float(rng.uniform(0.1, 1.0))
+        amb = float(rng.uniform(-2.0, 24.0 if night else 32.0))
+        length = length_m or float(rng.uniform(18.0, 32.0))
+        half = float(rng.uniform(7.0, 12.0))
+        return _Room(kind, ((-1.5, -half, 0.0), (length, half, 3.0)), sun), amb
     kind = kind or str(rng.choice(ROOM_KINDS[::2] if rng.random() < 0.7 else ROOM_KINDS))
     return _Room(kind, room_box(kind, rng, length_m)), float(rng.uniform(19.0, 24.0))
 
@@ -411,7 +456,8 @@ def _turn(rng: np.random.Generator, duration: float) -> ScenarioSpec:
 
 
 def _crossing(rng: np.random.Generator, duration: float) -> ScenarioSpec:
-    room, amb = _common(rng, "classroom" if rng.random() < 0.5 else "lab")
+    indoor = "classroom" if rng.random() < 0.5 else "lab"
+    room, amb = _common(rng, None if rng.random() < 0.5 else indoor, outdoor_p=1.0)
     target = random_person(rng, amb)
     # The distractor shares the target's heat signature and build, differs slightly in height.
     twin = replace(
@@ -483,7 +529,7 @@ def _heat_clutter(rng: np.random.Generator, duration: float) -> ScenarioSpec:
 
 
 def _low_contrast(rng: np.random.Generator, duration: float) -> ScenarioSpec:
-    room, _ = _common(rng)
+    room, _ = _common(rng, outdoor_p=0.0)
     amb = float(rng.uniform(29.5, 31.5))
     speed = float(rng.uniform(0.8, 1.4))
     wp = _wander(rng, duration, 2.5, min(7.5, room.x_hi), room.y_lo, room.y_hi, speed)
@@ -626,6 +672,140 @@ def _ego_motion(rng: np.random.Generator, duration: float) -> ScenarioSpec:
     )
 
 
+# -- groups, crowds and elevated views --
+_VFOV_HALF = np.arctan(96.0 / 274.5)  # the default 256×192, 50° camera
+
+
+def _viewpoint(rng: np.random.Generator, elevated: bool) -> tuple[dict[str, float], float, float]:
+    """Camera mounting and the ground range ``(x_lo, x_hi)`` where walkers stay fully in view.
+
+    Elevated: 3–10 m up (a mast, a balcony, a gantry: the public thermal benchmarks' view),
+    pitched so that the optical axis meets the ground 8–25 m ahead. Else the robot's own
+    0.4–1.5 m, level or slightly down.
+    """
+    if not elevated:
+        h = float(rng.uniform(0.4, 1.5))
+        return {"camera_height_m": h, "camera_pitch_deg": float(rng.uniform(0.0, 6.0))}, 2.5, 9.0
+    h = float(rng.uniform(3.0, 10.0))
+    pitch = float(np.arctan2(h, rng.uniform(8.0, 25.0)))
+    near = h / np.tan(pitch + _VFOV_HALF * 0.85)
+    far_ang = pitch - _VFOV_HALF * 0.75
+    # Head and feet both in view: feet above the lower edge, the head below the upper one.
+    far = 35.0 if far_ang <= np.deg2rad(2.0) else min(35.0, (h - 1.9) / np.tan(far_ang))
+    vp = {"camera_height_m": h, "camera_pitch_deg": float(np.rad2deg(pitch))}
+    return vp, float(near + 0.8), float(max(far, near + 4.0))
+
+
+def _offset_path(wp: np.ndarray, lateral_m: float, lag_s: float) -> np.ndarray:
+    """A companion's waypoints: ``lateral_m`` left of the walking direction, ``lag_s`` later."""
+    xy = wp[:, 1:]
+    d = np.gradient(xy, axis=0)
+    n = np.linalg.norm(d, axis=1, keepdims=True)
+    d = np.where(n > 1e-6, d / np.maximum(n, 1e-6), 0.0)
+    # Hold the last heading through stops so the companion stays beside, not in front.
+    for i in range(1, len(d)):
+        if not d[i].any():
+            d[i] = d[i - 1]
+    left = np.stack([-d[:, 1], d[:, 0]], -1)
+    out = wp.copy()
+    out[:, 1:] = xy + lateral_m * left
+    out[:, 0] += lag_s
+    return out
+
+
+def _side_by_side(rng: np.random.Generator, duration: float) -> ScenarioSpec:
+    elevated = rng.random() < 0.4
+    room, amb = _common(rng, outdoor_p=1.0 if elevated else 0.6)
+    vp, x_lo, x_hi = _viewpoint(rng, elevated)
+    x_hi = min(x_hi, room.x_hi - 1.0)
+    speed = float(rng.uniform(0.7, 1.4))
+    gap = float(rng.uniform(0.55, 0.95)) * (1 if rng.random() < 0.5 else -1)
+    y_lo, y_hi = room.y_lo + abs(gap), room.y_hi - abs(gap)
+    wp = _wander(rng, duration, x_lo, x_hi, y_lo, y_hi, speed, pause_p=0.3)
+    target = random_person(rng, amb)
+    # The companion: similar build and clothing (a pair of friends or colleagues).
+    twin = replace(
+        random_person(rng, amb),
+        upper_c=target.upper_c + float(rng.uniform(-0.8, 0.8)),
+        lower_c=target.lower_c + float(rng.uniform(-0.8, 0.8)),
+        height_m=target.height_m + float(rng.uniform(-0.1, 0.1)),
+    )
+    wp2 = _offset_path(wp, gap, float(rng.uniform(-0.3, 0.3)))
+    wp2[0, 0] = min(wp2[0, 0], 0.0)
+    plan = _Plan(
+        room,
+        amb,
+        (target, Trajectory(_extend(wp, duration + 1))),
+        [(twin, Trajectory(_extend(wp2, duration + 1)))],
+        clutter=0.4,
+        viewpoint=vp,
+    )
+    if rng.random() < 0.4:
+        plan.others.append(_distractor(rng, duration, amb, room))
+    return _assemble(
+        "side_by_side",
+        plan,
+        rng,
+        ("distractor", "similar_object", "group") + (("elevated",) if elevated else ()),
+        {"gap_m": round(abs(gap), 2), "speed_mps": round(speed, 3)},
+        (1.5, 15.0),
+    )
+
+
+def _crowd(rng: np.random.Generator, duration: float) -> ScenarioSpec:
+    elevated = rng.random() < 0.5
+    kind = None if elevated or rng.random() < 0.7 else "classroom"
+    room, amb = _common(rng, kind, outdoor_p=1.0)
+    vp, x_lo, x_hi = _viewpoint(rng, elevated)
+    x_hi = min(x_hi, room.x_hi - 1.0)
+    speed = float(rng.uniform(0.8, 1.4))
+    wp = _wander(rng, duration, x_lo, x_hi, room.y_lo, room.y_hi, speed, pause_p=0.2)
+    plan = _Plan(
+        room,
+        amb,
+        (random_person(rng, amb), Trajectory(_extend(wp, duration + 1))),
+        clutter=0.3,
+        viewpoint=vp,
+    )
+    n = int(rng.integers(4, 9))
+    for _ in range(n):
+        s2 = float(rng.uniform(0.6, 1.6))
+        if rng.random() < 0.5:  # crossing the view, overtaking or meeting the target
+            y0 = room.y_lo if rng.random() < 0.5 else room.y_hi
+            x = float(rng.uniform(x_lo, x_hi))
+            pts = [np.array([x, y0]), np.array([x + float(rng.uniform(-3, 3)), -y0])]
+            pts[1][0] = float(np.clip(pts[1][0], x_lo, x_hi))
+            w2 = _walk_through(pts * 4, s2, rng, 0.1, t0=-float(rng.uniform(0.0, 8.0)))
+        else:
+            w2 = _wander(rng, duration, x_lo, x_hi, room.y_lo, room.y_hi, s2, 0.3)
+        plan.others.append((random_person(rng, amb), Trajectory(_extend(w2, duration + 1))))
+    return _assemble(
+        "crowd",
+        plan,
+        rng,
+        ("distractor", "crowd", "occlusion") + (("elevated",) if elevated else ()),
+        {"n_others": n},
+        (1.5, 15.0),
+    )
+
+
+def _elevated(rng: np.random.Generator, duration: float) -> ScenarioSpec:
+    room, amb = _common(rng, outdoor_p=1.0)
+    vp, x_lo, x_hi = _viewpoint(rng, True)
+    x_hi = min(x_hi, room.x_hi - 1.0)
+    speed = float(rng.uniform(0.7, 1.6))
+    wp = _wander(rng, duration, x_lo, x_hi, room.y_lo, room.y_hi, speed, pause_p=0.25)
+    plan = _Plan(
+        room,
+        amb,
+        (random_person(rng, amb), Trajectory(_extend(wp, duration + 1))),
+        viewpoint=vp,
+    )
+    for _ in range(int(rng.integers(0, 3))):
+        plan.others.append(_distractor(rng, duration, amb, room, seated_p=0.1))
+    return _assemble("elevated", plan, rng, ("elevated", "small_target"), {}, (1.5, 15.0))
+
+
 SCENARIOS: dict[str, Scenario] = {
     s.name: s
     for s in (
@@ -673,6 +853,21 @@ SCENARIOS: dict[str, Scenario] = {
             "the robot drives, following the target down a corridor or room",
             _ego_motion,
         ),
+        Scenario(
+            "side_by_side",
+            "two similar people walk side by side (indoors, outdoors, or seen from 3–10 m up)",
+            _side_by_side,
+        ),
+        Scenario(
+            "crowd",
+            "4–8 other people cross, overtake and meet the target (ground level or elevated)",
+            _crowd,
+        ),
+        Scenario(
+            "elevated",
+            "camera 3–10 m up, looking down on a park, street or plaza; small walking people",
+            _elevated,
+        ),
     )
 }
 
@@ -696,8 +891,8 @@ def sequence_seed(suite: str, seed: int, index: int) -> int:
 def suite_plan(suite: str, seed: int, n_sequences: int) -> list[tuple[str, str, int]]:
     """``(sequence name, scenario, sequence seed)`` for a balanced suite.
 
-    Scenarios repeat in blocks of all nine, each block in a seeded random order, so any prefix of
-    ``9k`` sequences holds every scenario ``k`` times.
+    Scenarios repeat in blocks of all of them (``len(SCENARIOS)``), each block in a seeded random
+    order, so any prefix of ``k·len(SCENARIOS)`` sequences holds every scenario ``k`` times.
     """
     rng = np.random.default_rng([_SUITE_CODE.get(suite, 0), int(seed), 99])
     names = list(SCENARIOS)

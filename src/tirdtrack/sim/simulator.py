@@ -39,6 +39,7 @@ from .people import HEAD, N_PARTS
 from .radiometry import AgcState, ThermalSensor, radiance_to_temp_c, scene_radiance
 from .raycast import Capsule, Ellipsoid, HitBuffer, RayGrid, cast_batched, cast_into
 from .scenarios import ScenarioSpec
+from .scene import value_noise
 
 __all__ = ["PERSON_ID0", "Rig", "SimFrame", "Simulator"]
 
@@ -46,7 +47,7 @@ log = logging.getLogger(__name__)
 
 #: Ids of people's primitives in the id buffer: ``PERSON_ID0 + 100·person + part``.
 PERSON_ID0 = 1000
-_STREAM_FPN, _STREAM_FRAME, _STREAM_LIDAR, _STREAM_RGB = 1, 2, 3, 4
+_STREAM_FPN, _STREAM_FRAME, _STREAM_LIDAR, _STREAM_RGB, _STREAM_CLOTH = 1, 2, 3, 4, 5
 _FLOOR_ID = 4  # the room shell's z-lo face
 
 
@@ -238,9 +239,11 @@ class Simulator:
         self._grid_cache: RayGrid | None = None
         self._sector_cache: dict[tuple[int, int], np.ndarray] = {}
         self._people_L = self._people_radiance()
+        self._people_dL = self._people_slope()
+        self._texture_amp = self._people_texture_amp()
         floor = spec.scene.room_materials[_FLOOR_ID]
         self._mirror_gain = float((1 - floor.emissivity) * floor.specular)
-        self._L_amb = scene_radiance(spec.scene.ambient_c, 1.0, spec.scene.ambient_c)
+        self._L_amb = scene_radiance(spec.scene.reflect_c, 1.0, spec.scene.reflect_c)
         #: LiDAR sectors cast for the camera (those that can fall in its field of view).
         self.fov_sectors = self._camera_sectors()
 
@@ -279,22 +282,71 @@ class Simulator:
         temp = self.spec.scene.surface_temp_c(
             ids, grid.ox + t * grid.dx, grid.oy + t * grid.dy, grid.oz + t * grid.dz
         )
-        L = scene_radiance(temp, self._tables["emissivity"][ids], self.spec.scene.ambient_c)
+        L = scene_radiance(temp, self._tables["emissivity"][ids], self.spec.scene.reflect_c)
         return buf, temp, L
 
     def _people_radiance(self) -> np.ndarray:
         """Radiance per person id (index ``id − PERSON_ID0``); slot 99 of each person is hair."""
         people = self.spec.scene.people
+        refl = self.spec.scene.reflect_c
         L = np.zeros(100 * max(len(people), 1), np.float32)
         for k, p in enumerate(people):
             s = p.spec
             L[100 * k : 100 * k + N_PARTS] = scene_radiance(
-                s.part_temps_c(), s.part_emissivity(), self.spec.scene.ambient_c
+                s.part_temps_c(), s.part_emissivity(), refl
             )
-            L[100 * k + 99] = scene_radiance(
-                s.hair_c, s.cloth_emissivity, self.spec.scene.ambient_c
-            )
+            L[100 * k + 99] = scene_radiance(s.hair_c, s.cloth_emissivity, refl)
         return L
+
+    def _people_texture_amp(self) -> np.ndarray:
+        """Clothing-texture amplitude (K) per person id: cloth ~0.5–1.2 K, skin 0.25 K."""
+        people = self.spec.scene.people
+        out = np.zeros(100 * max(len(people), 1), np.float32)
+        rng = np.random.default_rng([self.seed, _STREAM_CLOTH])
+        for k, p in enumerate(people):
+            e = p.spec.part_emissivity()
+            amp = np.where(e >= p.spec.skin_emissivity, 0.25, rng.uniform(0.5, 1.2))
+            out[100 * k : 100 * k + N_PARTS] = amp
+            out[100 * k + 99] = 0.6
+        return out
+
+    def _people_slope(self) -> np.ndarray:
+        """``dL/dT`` per person id (radiance per kelvin at each part's temperature)."""
+        people = self.spec.scene.people
+        refl = self.spec.scene.reflect_c
+        out = np.zeros(100 * max(len(people), 1), np.float32)
+        for k, p in enumerate(people):
+            s = p.spec
+            t = np.append(s.part_temps_c(), s.hair_c)
+            e = np.append(s.part_emissivity(), s.cloth_emissivity)
+            d = (scene_radiance(t + 0.5, e, refl) - scene_radiance(t - 0.5, e, refl)).astype(
+                np.float32
+            )
+            out[100 * k : 100 * k + N_PARTS] = d[:-1]
+            out[100 * k + 99] = d[-1]
+        return out
+
+    def _clothing_texture(
+        self, grid: RayGrid, both: HitBuffer, idx: np.ndarray, pid: np.ndarray, posed: list
+    ) -> np.ndarray:
+        """Kelvin offsets of people's pixels: folds, seams and layers anchored to the body.
+
+        Value noise in each person's own frame (it turns and walks with them), two scales
+        (7 cm and 25 cm), strongest on clothing and weak on skin.
+        """
+        tt = both.t.ravel()[idx]
+        hx = grid.ox + tt * grid.dx.ravel()[idx]
+        hy = grid.oy + tt * grid.dy.ravel()[idx]
+        hz = grid.oz + tt * grid.dz.ravel()[idx]
+        k = pid // 100
+        poses = np.array([[p.x, p.y, p.yaw] for _, p in posed], np.float32)
+        px, py, yaw = poses[k, 0], poses[k, 1], poses[k, 2]
+        c, s_ = np.cos(yaw), np.sin(yaw)
+        lx = c * (hx - px) + s_ * (hy - py)
+        ly = -s_ * (hx - px) + c * (hy - py)
+        off = np.float32(13.7) * k  # each person's own pattern
+        n = 0.8 * value_noise(lx + off, ly, hz, 0.07) + 0.8 * value_noise(lx, ly + off, hz, 0.25)
+        return n * self._texture_amp[pid]
 
     def render_camera(self, t_s: float) -> dict[str, np.ndarray | float]:
         """Ids, true depth, radiance, temperature and target masks at time ``t_s``."""
@@ -309,7 +361,9 @@ class Simulator:
             static, static_depth, static_temp, static_L = self._static_cache
         else:
             static, static_temp, static_L = self._static_render(grid)
-            static_depth = np.where(np.isfinite(static.t), static.t, 0).astype(np.float32)
+            # The sky has no depth (outdoor scenes): 0, as for "nothing" in depth maps.
+            hit = np.isfinite(static.t) & ~self._tables["sky"][np.maximum(static.ids, 0)]
+            static_depth = np.where(hit, static.t, 0).astype(np.float32)
             if self.spec.robot.is_static:
                 self._static_cache = (static, static_depth, static_temp, static_L)
         people = self.spec.scene.people
@@ -351,6 +405,7 @@ class Simulator:
                 )
                 hair = people[k].head_is_hair(pose, hit, prims[HEAD])
                 Lp[sel[hair]] = self._people_L[100 * k + 99]
+            Lp = Lp + self._clothing_texture(grid, both, idx, pid, posed) * self._people_dL[pid]
             L_amb = self._L_amb
             Lp = L_amb + self._grazing(grid, both, idx, pid, posed) * (Lp - L_amb)
             L.ravel()[idx] = Lp
