@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -54,6 +55,27 @@ def test_simulator_cache_is_generated_once(tmp_path: Path) -> None:
         open_dataset(DatasetSpec("junk", sim_suite="val"), base_dir=tmp_path)
     with pytest.raises(ValueError, match="no sim_suite"):
         simulate_cache(DatasetSpec("x"), tmp_path / "x")
+
+
+def test_stale_simulator_cache_is_never_mixed_with_a_new_one(tmp_path: Path) -> None:
+    from tirdtrack.sim import SIM_VERSION
+
+    spec = DatasetSpec("cache/val", sim_suite="val", sim_sequences=1, sim_frames=2, sim_seed=3)
+    old = tmp_path / "cache" / "val"
+    old.mkdir(parents=True)
+    (old / "list.txt").write_text("old_sequence\n")  # a cache from before versioning (= 1)
+    seqs = open_dataset(spec, base_dir=tmp_path)
+    new = tmp_path / "cache" / f"val-sim{SIM_VERSION}"
+    assert (new / "sim_version.txt").read_text().strip() == str(SIM_VERSION)
+    assert len(seqs) == 1 and seqs[0].name != "old_sequence"
+    assert (old / "list.txt").read_text() == "old_sequence\n"  # left alone
+    assert (
+        json.loads((new / seqs[0].name / "meta.json").read_text())["provenance"]["sim_version"]
+        == SIM_VERSION
+    )
+    (old / "sim_version.txt").write_text("x\n")
+    with pytest.raises(ValueError, match=r"sim_version\.txt: not a simulator version number"):
+        open_dataset(spec, base_dir=tmp_path)
 
 
 def test_real_rgbt234_sequence_feeds_the_pair_pipeline(shared_data: Path) -> None:

@@ -3,7 +3,9 @@
 Each :class:`~tirdtrack.config.schema.DatasetSpec` is a folder in any layout ``tirdtrack.io``
 reads (a project dataset with ``list.txt``, or one sequence in the project, GOT-10k, LSOTB-TIR /
 PTB-TIR, RGBT234 or DepthTrack layout). A spec with ``sim_suite`` names a cache folder that is
-filled by the simulator the first time it is needed.
+filled by the simulator the first time it is needed. Such a cache records the simulator version
+that filled it (``sim_version.txt``); a cache of another version is left alone and the suite is
+simulated into a sibling folder ``<path>-simN`` instead, so old and new renderings never mix.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from pathlib import Path
 from tirdtrack.config.schema import DatasetSpec
 from tirdtrack.core.sequence import Sequence
 
-__all__ = ["SimGenerator", "load_datasets", "open_dataset", "simulate_cache"]
+__all__ = ["SimGenerator", "load_datasets", "open_dataset", "sim_cache_path", "simulate_cache"]
 
 log = logging.getLogger(__name__)
 
@@ -24,8 +26,32 @@ log = logging.getLogger(__name__)
 SimGenerator = Callable[[DatasetSpec, Path], None]
 
 
+SIM_VERSION_FILE = "sim_version.txt"
+
+
 def _has_dataset(path: Path) -> bool:
     return (path / "list.txt").is_file()
+
+
+def _cache_version(path: Path) -> int | None:
+    """The simulator version a cache folder records (1 when it predates the record)."""
+    f = path / SIM_VERSION_FILE
+    if f.is_file():
+        try:
+            return int(f.read_text().strip())
+        except ValueError as e:
+            raise ValueError(f"{f}: not a simulator version number") from e
+    return 1 if _has_dataset(path) else None
+
+
+def sim_cache_path(path: Path) -> Path:
+    """Where the current simulator's suite for ``path`` lives (``path`` unless it is stale)."""
+    from tirdtrack.sim import SIM_VERSION
+
+    v = _cache_version(path)
+    if v is None or v == SIM_VERSION:
+        return path
+    return path.with_name(f"{path.name}-sim{SIM_VERSION}")
 
 
 def open_dataset(
@@ -47,6 +73,16 @@ def open_dataset(
     path = Path(spec.path)
     if base_dir is not None and not path.is_absolute():
         path = base_dir / path
+    if spec.sim_suite is not None:
+        stale = sim_cache_path(path)
+        if stale != path:
+            log.warning(
+                "%s was simulated by another simulator version (%s); using %s",
+                path,
+                _cache_version(path),
+                stale,
+            )
+            path = stale
     if spec.sim_suite is not None and not _has_dataset(path):
         if generator is None:
             generator = _default_sim_generator()
@@ -59,6 +95,11 @@ def open_dataset(
         generator(spec, path)
         if not _has_dataset(path):
             raise FileNotFoundError(f"{path}: the simulator wrote no list.txt")
+        from tirdtrack.sim import SIM_VERSION
+
+        tmp = path / (SIM_VERSION_FILE + ".partial")
+        tmp.write_text(f"{SIM_VERSION}\n")
+        tmp.replace(path / SIM_VERSION_FILE)
     if not path.exists():
         raise FileNotFoundError(f"dataset {spec.path}: folder not found ({path})")
     return open_path(path)

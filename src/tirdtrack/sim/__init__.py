@@ -15,3 +15,9 @@ Modules, from the bottom up (``docs/simulator.md`` describes the models and outp
 
 Nothing is imported here, so ``import tirdtrack.sim`` stays free.
 """
+
+#: Version of what the simulator renders. Bumped whenever the same scenario and seed give other
+#: images (new scenes, people, camera model), so that cached suites of one version are never
+#: mixed with another's (``tirdtrack.data.sources`` keeps them apart; ``meta.json`` records it).
+#: 1: indoor rooms only; 2: outdoor scenes, elevated views, groups, per-sequence camera.
+SIM_VERSION = 2

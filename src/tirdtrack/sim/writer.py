@@ -31,6 +31,7 @@ from tirdtrack.core.sequence import SequenceMeta
 from tirdtrack.io.calibration import Calibration, save_calibration
 from tirdtrack.io.images import write_image
 from tirdtrack.io.sequence_folder import frame_name, write_sequence
+from tirdtrack.sim import SIM_VERSION
 
 from .lidar import POINT_DTYPE, RAW_POINT_DTYPE
 from .radiometry import tir_encoding
@@ -137,6 +138,7 @@ def simulate_sequence(
         provenance={
             "generator": "tirdtrack.sim",
             "version": __version__,
+            "sim_version": SIM_VERSION,
             "scenario": scenario,
             "seed": int(seed),
             "frames": n_frames,
