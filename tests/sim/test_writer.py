@@ -41,3 +41,13 @@ def test_existing_sequence_is_not_overwritten(tmp_path: Path) -> None:
     simulate_sequence(tmp_path / "seq", "walk", 1, 1, rig=rig)
     with pytest.raises(ValueError, match="already holds"):
         simulate_sequence(tmp_path / "seq", "walk", 1, 1, rig=rig)
+
+
+def test_suite_records_the_simulator_version(tmp_path: Path) -> None:
+    from tirdtrack.sim import SIM_VERSION
+    from tirdtrack.sim.writer import simulate_suite
+
+    paths = simulate_suite(tmp_path / "suite", "val", 0, 1, 1, rig=Rig(width=64, height=48))
+    assert (tmp_path / "suite" / "sim_version.txt").read_text() == f"{SIM_VERSION}\n"
+    meta = read_sequence(paths[0]).meta
+    assert meta.provenance["sim_version"] == SIM_VERSION

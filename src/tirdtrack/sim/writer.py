@@ -274,4 +274,8 @@ def simulate_suite(
             )
         )
     write_dataset_list(root, [p.name for p in paths])
+    # The simulator version, so that training caches of another version are never mixed in.
+    tmp = root / "sim_version.txt.partial"
+    tmp.write_text(f"{SIM_VERSION}\n")
+    tmp.replace(root / "sim_version.txt")
     return paths
