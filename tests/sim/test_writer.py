@@ -51,3 +51,16 @@ def test_suite_records_the_simulator_version(tmp_path: Path) -> None:
     assert (tmp_path / "suite" / "sim_version.txt").read_text() == f"{SIM_VERSION}\n"
     meta = read_sequence(paths[0]).meta
     assert meta.provenance["sim_version"] == SIM_VERSION
+
+
+def test_agc_option_writes_the_8bit_video(tmp_path: Path) -> None:
+    rig = Rig(width=64, height=48)
+    out = simulate_sequence(tmp_path / "seq", "walk", 2, 3, rig=rig, tir="agc")
+    seq = read_sequence(out)
+    assert seq.meta.tir.bit_depth == 8 and seq.meta.tir.kind == "agc"
+    sim = Simulator(build_scenario("walk", 2, 3 / rig.fps), rig, seed=2)
+    for f in sim.frames(3):
+        np.testing.assert_array_equal(seq.load("tir", f.index), f.agc)
+    assert "--tir agc" in seq.meta.provenance["command"]
+    with pytest.raises(ValueError, match="--tir 'x'"):
+        simulate_sequence(tmp_path / "b", "walk", 2, 1, rig=rig, tir="x")

@@ -54,6 +54,13 @@ def add_parser(
         help="also render visible images under this lighting (default lit)",
     )
     p.add_argument(
+        "--tir",
+        choices=("raw", "agc"),
+        default="raw",
+        help="tir/ frames: raw = 16-bit radiometric counts (centikelvin; default), agc = the "
+        "camera's 8-bit AGC video (like real cores and public thermal benchmarks)",
+    )
+    p.add_argument(
         "--raw",
         action="store_true",
         help="also write the raw streams to DIR/raw as a log folder 'tirdtrack convert' reads: "
@@ -77,7 +84,14 @@ def run(args: argparse.Namespace) -> int:
 
     if args.suite:
         paths = simulate_suite(
-            args.out, args.suite, args.seed, args.sequences, args.frames, rgb=args.rgb, raw=args.raw
+            args.out,
+            args.suite,
+            args.seed,
+            args.sequences,
+            args.frames,
+            rgb=args.rgb,
+            raw=args.raw,
+            tir=args.tir,
         )
         sys.stdout.write(f"wrote {len(paths)} sequences and {args.out / 'list.txt'}\n")
         return 0
@@ -86,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
             f"simulate: unknown scenario {args.scenario!r}; expected one of {', '.join(SCENARIOS)}"
         )
     path = simulate_sequence(
-        args.out, args.scenario, args.seed, args.frames, rgb=args.rgb, raw=args.raw
+        args.out, args.scenario, args.seed, args.frames, rgb=args.rgb, raw=args.raw, tir=args.tir
     )
     sys.stdout.write(f"wrote {path}\n")
     return 0

@@ -45,6 +45,8 @@ class DatasetSpec:
         sim_seed: simulator seed, so the cache is reproducible.
         sim_rgb: also render visible images under this lighting (``lit``, ``dim``, ``dark``,
             ``backlit``); needed by RGB and RGB-D models.
+        sim_tir: ``raw`` (16-bit radiometric counts) or ``agc`` (the camera's 8-bit AGC video,
+            like real thermal benchmarks) for the simulated ``tir/`` frames.
     """
 
     path: str = ""
@@ -54,12 +56,17 @@ class DatasetSpec:
     sim_frames: int = 250
     sim_seed: int = 0
     sim_rgb: str | None = None
+    sim_tir: str = "raw"
 
     def __post_init__(self) -> None:
         if not self.path:
             raise ValueError("dataset: 'path' is required")
         if self.weight <= 0:
             raise ValueError(f"dataset {self.path}: weight must be > 0, got {self.weight}")
+        if self.sim_tir not in ("raw", "agc"):
+            raise ValueError(
+                f"dataset {self.path}: sim_tir must be raw or agc, got {self.sim_tir!r}"
+            )
 
 
 @dataclass(frozen=True)

@@ -175,6 +175,7 @@ def simulate_cache(spec: DatasetSpec, out_dir: Path) -> None:
             seq_seed,
             spec.sim_frames,
             rgb=spec.sim_rgb,
+            tir=spec.sim_tir,
             name=name,
             extra_tags=(spec.sim_suite,),
         )

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from tirdtrack import __version__
-from tirdtrack.core.sequence import SequenceMeta
+from tirdtrack.core.sequence import SequenceMeta, TirEncoding
 from tirdtrack.io.calibration import Calibration, save_calibration
 from tirdtrack.io.images import write_image
 from tirdtrack.io.sequence_folder import frame_name, write_sequence
@@ -44,6 +44,7 @@ log = logging.getLogger(__name__)
 
 DEPTH_TRUE_DIR = "depth_true"
 RGB_LIGHTING = ("lit", "dim", "dark", "backlit")
+TIR_KINDS = ("raw", "agc")
 
 
 def simulate_sequence(
@@ -57,6 +58,7 @@ def simulate_sequence(
     raw: bool = False,
     name: str | None = None,
     extra_tags: tuple[str, ...] = (),
+    tir: str = "raw",
 ) -> Path:
     """Simulate one sequence of ``scenario`` and write it to ``out_dir``.
 
@@ -70,6 +72,8 @@ def simulate_sequence(
         raw: also write the raw streams under ``raw/``.
         name: sequence name (default: the folder name).
         extra_tags: tags added to the scenario's (a suite adds its own name).
+        tir: ``raw`` (default: 16-bit radiometric counts, centikelvin) or ``agc`` (the camera's
+            8-bit AGC video in ``tir/``, as real cores and the public thermal benchmarks give).
 
     Returns:
         The sequence folder.
@@ -78,15 +82,18 @@ def simulate_sequence(
         raise ValueError(f"simulate: --frames must be >= 1, got {n_frames}")
     if rgb is not None and rgb not in RGB_LIGHTING:
         raise ValueError(f"simulate: lighting {rgb!r}; expected one of {', '.join(RGB_LIGHTING)}")
+    if tir not in TIR_KINDS:
+        raise ValueError(f"simulate: --tir {tir!r}; expected one of {', '.join(TIR_KINDS)}")
     out = Path(out_dir)
     if (out / "meta.json").exists():
         raise ValueError(f"{out}: already holds a sequence (meta.json exists); not overwriting")
     rig = rig or Rig()
     spec = build_scenario(scenario, seed, n_frames / rig.fps)
-    sim = Simulator(spec, rig, seed, rgb, agc=raw)
+    agc8 = tir == "agc"
+    sim = Simulator(spec, rig, seed, rgb, agc=raw or agc8)
     rig = sim.rig  # with the scenario's camera applied: what meta.json records
     H, W = rig.height, rig.width
-    tir = np.empty((n_frames, H, W), np.uint16)
+    tir_frames = np.empty((n_frames, H, W), np.uint8 if agc8 else np.uint16)
     # Depth is held as the uint16 millimetres it is stored as (half the memory of float32);
     # metres are handed to write_sequence frame by frame and round-trip exactly.
     depth_mm = np.empty((n_frames, H, W), np.uint16)
@@ -102,7 +109,7 @@ def simulate_sequence(
             (out / "raw" / sub).mkdir(parents=True, exist_ok=True)
     for f in sim.frames(n_frames):
         i = f.index
-        tir[i], gt[i] = f.tir, f.box_xywh
+        tir_frames[i], gt[i] = (f.agc if agc8 else f.tir), f.box_xywh
         depth_mm[i] = np.rint(f.depth_m.astype(np.float64) / 0.001).astype(np.uint16)
         vis_frac[i], vis_px[i], xyz[i] = f.visible_fraction, f.visible_px, f.target_xyz_cam
         if rgbs is not None:
@@ -122,7 +129,7 @@ def simulate_sequence(
         height=H,
         fps=rig.fps,
         t_ns=tuple(t_ns),
-        tir=tir_encoding(),
+        tir=TirEncoding(8, "agc") if agc8 else tir_encoding(),
         depth_scale_m=0.001,
         depth_kind="sparse",
         camera=camera,
@@ -143,7 +150,7 @@ def simulate_sequence(
             "seed": int(seed),
             "frames": n_frames,
             "rig": rig.to_dict(),
-            "command": _command(scenario, seed, n_frames, rgb, raw),
+            "command": _command(scenario, seed, n_frames, rgb, raw, tir),
         },
         extra={
             DEPTH_TRUE_DIR: {
@@ -171,7 +178,7 @@ def simulate_sequence(
         out,
         meta,
         gt,
-        iter(tir),
+        iter(tir_frames),
         (d * 0.001 for d in depth_mm),
         None if rgbs is None else iter(rgbs),
         per_frame={"visible_fraction": vis_frac, "visible_px": vis_px, "target_xyz_cam": xyz},
@@ -189,8 +196,10 @@ def simulate_sequence(
     return out
 
 
-def _command(scenario: str, seed: int, n: int, rgb: str | None, raw: bool) -> str:
+def _command(scenario: str, seed: int, n: int, rgb: str | None, raw: bool, tir: str) -> str:
     parts = [f"tirdtrack simulate --scenario {scenario} --seed {seed} --frames {n}"]
+    if tir != "raw":
+        parts.append(f"--tir {tir}")
     if rgb:
         parts.append(f"--rgb {rgb}")
     if raw:
@@ -246,6 +255,7 @@ def simulate_suite(
     rig: Rig | None = None,
     rgb: str | None = None,
     raw: bool = False,
+    tir: str = "raw",
 ) -> list[Path]:
     """A dataset of ``n_sequences`` with a balanced scenario mix and ``list.txt``.
 
@@ -271,6 +281,7 @@ def simulate_suite(
                 raw=raw,
                 name=name,
                 extra_tags=(suite,),
+                tir=tir,
             )
         )
     write_dataset_list(root, [p.name for p in paths])
