@@ -174,6 +174,16 @@ def probe(shared: Path, n_seq: int, sheet: Path | None) -> None:
     sim = load_sim(range(n_seq))
     t2 = time.perf_counter()
     res = run_probe(real, sim)
+    # HIT-UAV's train split was never looked at while tuning the simulator (val was).
+    unseen = load_real(shared, hituav_splits=("train",))
+    res_unseen = run_probe(unseen, sim)
+    res.update(
+        {
+            k + " [unseen: HIT-UAV train split]": v
+            for k, v in res_unseen.items()
+            if "hituav" in k or k == "pooled"
+        }
+    )
     print(
         f"### Real vs simulated probe (person crops; {len(sim.crops)} simulated crops from "
         f"{n_seq} sequences; real: " + ", ".join(f"{r.source} {len(r.crops)}" for r in real) + ")\n"

@@ -130,7 +130,8 @@ def random_person(
     """A plausible adult at room temperature ``ambient_c``.
 
     Clothing surface temperature is ``T_amb + k·(T_skin − T_amb)`` with ``k`` from 0.15 (an
-    insulating jacket) to 0.6 (a thin shirt); ``insulation`` (0..1) fixes it, else it is random.
+    insulating jacket) to 0.75 (a thin shirt); ``insulation`` (0..1) fixes it, else it is random
+    (colder air, warmer clothes).
     """
     # Skin temperature follows the room a little (vasodilation in a warm room).
     skin = float(rng.uniform(33.0, 34.5)) + max(0.0, ambient_c - 26.0) * 0.25
@@ -140,8 +141,8 @@ def random_person(
         ins = float(rng.uniform(lo, 1.0))
     else:
         ins = insulation
-    k_upper = 0.6 - 0.45 * ins
-    k_lower = k_upper * float(rng.uniform(0.7, 0.95))
+    k_upper = 0.75 - 0.6 * ins
+    k_lower = k_upper * float(rng.uniform(0.85, 1.0))
     short_sleeves = bool(rng.random() < 0.35 * (1 - ins))
     upper = ambient_c + k_upper * (skin - ambient_c)
     forearm = skin - 1.0 if short_sleeves else ambient_c + 0.9 * k_upper * (skin - ambient_c)
@@ -161,7 +162,7 @@ def random_person(
         neck_c=skin,
         upper_c=float(upper),
         lower_c=float(ambient_c + k_lower * (skin - ambient_c)),
-        shin_c=float(ambient_c + k_lower * float(rng.uniform(0.65, 0.9)) * (skin - ambient_c)),
+        shin_c=float(ambient_c + k_lower * float(rng.uniform(0.8, 0.95)) * (skin - ambient_c)),
         forearm_c=float(forearm),
         shoes_c=ambient_c + float(rng.uniform(0.5, 2.5)),
         reflectivity=float(rng.uniform(0.2, 0.6)),

@@ -192,8 +192,14 @@ def _boxes(path: Path) -> np.ndarray:
     return np.asarray(rows)
 
 
-def load_real(shared: Path, step: int = 3, hituav_max: int = 600) -> list[CropSet]:
-    """Person crops of the three real thermal sources in ``shared`` (``../shared/data``)."""
+def load_real(
+    shared: Path, step: int = 3, hituav_max: int = 600, hituav_splits: tuple[str, ...] = ("val",)
+) -> list[CropSet]:
+    """Person crops of the three real thermal sources in ``shared`` (``../shared/data``).
+
+    HIT-UAV crops come from ``hituav_splits``: the simulator was tuned looking at ``val`` only,
+    so ``("train",)`` gives real crops it has never been tuned on.
+    """
     out = []
     birds = CropSet("vottir_birds")
     d = shared / "vottir_birds" / "birds"
@@ -215,10 +221,12 @@ def load_real(shared: Path, step: int = 3, hituav_max: int = 600) -> list[CropSe
         if i % (step * 5) == 0:
             dia.add_frame(img, boxes[i])
     out.append(dia)
-    hit = CropSet("hituav_person")
+    hit = CropSet(
+        "hituav_person" + ("" if hituav_splits == ("val",) else "_" + "+".join(hituav_splits))
+    )
     d = shared / "hituav_person"
     cand = []
-    for split in ("val", "train"):
+    for split in hituav_splits:
         meta = json.loads((d / f"{split}.json").read_text())
         by_img: dict[int, list] = {}
         for a in meta["annotations"]:
@@ -231,6 +239,10 @@ def load_real(shared: Path, step: int = 3, hituav_max: int = 600) -> list[CropSe
                 group = "_".join(Path(name).stem.split("_")[:4])
                 cand.append((split, name, group, by_img[im["id"]]))
     cand.sort(key=lambda c: (c[0] != "val", c[1]))
+    # Spread over all flights (not the first few alphabetically): every k-th image.
+    per_img = np.mean([min(len(c[3]), 4) for c in cand]) if cand else 1.0
+    stride = max(1, int(len(cand) * per_img / max(hituav_max, 1)))
+    cand = cand[::stride]
     n = 0
     for j, (split, name, group, bbs) in enumerate(cand):
         if n >= hituav_max:
@@ -324,8 +336,10 @@ def load_sim(
         spec = build_scenario(name, seed, n_frames / 25.0)
         rig = rig_for(name, seed) if rig_for else None
         sim = Simulator(spec, rig, seed=seed)
+        # (``frame`` for simulators before thermal_frame existed: the "before" measurement)
+        render = getattr(sim, "thermal_frame", sim.frame)
         for i in range(n_frames):
-            f = sim.thermal_frame(i)
+            f = render(i)
             if i % step or f.agc is None:
                 continue
             added = f.visible_fraction >= 0.5 and cs.add(f.agc, f.box_xywh, f"{name}:{seed}")

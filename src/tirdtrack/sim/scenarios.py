@@ -346,7 +346,7 @@ def _common(
     rng: np.random.Generator,
     kind: str | None = None,
     length_m: float | None = None,
-    outdoor_p: float = 0.45,
+    outdoor_p: float = 0.6,
 ) -> tuple[_Room, float]:
     """The room (or outdoor area: its walkable part) and the air temperature.
 
