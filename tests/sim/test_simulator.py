@@ -104,11 +104,18 @@ def test_partial_occlusion_lowers_visible_fraction() -> None:
 
 @pytest.mark.parametrize("name", ["walk", "low_contrast", "heat_clutter"])
 def test_target_warmer_than_background_by_scenario_contrast(name: str) -> None:
-    spec = build_scenario(name, 11, 2.0)
-    sim = Simulator(spec, Rig(), seed=11)
+    checked = 0
+    for seed in (11, 12, 13):  # some seeds put the target far away outdoors (few pixels)
+        checked += _contrast_checks(name, seed)
+    assert checked >= 1
+
+
+def _contrast_checks(name: str, seed: int) -> int:
+    spec = build_scenario(name, seed, 2.0)
+    sim = Simulator(spec, Rig(), seed=seed)
     checked = 0
     for i in (0, 20, 40):
-        f = sim.frame(i)
+        f = sim.thermal_frame(i)
         if not np.all(np.isfinite(f.box_xywh)) or f.visible_px < 150:
             continue
         temp = tir_encoding().counts_to_c(f.tir)
@@ -119,9 +126,9 @@ def test_target_warmer_than_background_by_scenario_contrast(name: str) -> None:
         bg = ring & (f.ids < PERSON_ID0)
         contrast = float(np.median(temp[vis]) - np.median(temp[bg]))
         lo, hi = spec.contrast_k
-        assert lo <= contrast <= hi, (name, i, contrast)
+        assert lo <= contrast <= hi, (name, seed, i, contrast)
         checked += 1
-    assert checked >= 1
+    return checked
 
 
 def test_sparse_depth_agrees_with_true_depth() -> None:

@@ -271,7 +271,7 @@ def draw_camera(rng: np.random.Generator) -> dict[str, dict[str, float]]:
 
     return {
         "thermal": {
-            "psf_sigma_px": u(0.55, 1.4),
+            "psf_sigma_px": u(0.55, 1.4) if rng.random() < 0.6 else u(1.4, 2.2),
             "psf_tail": u(0.02, 0.09),
             "psf_tail_sigma_px": u(3.0, 9.0),
             "netd_k": u(0.03, 0.08),
@@ -366,6 +366,13 @@ def _common(
     return _Room(kind, room_box(kind, rng, length_m)), float(rng.uniform(19.0, 24.0))
 
 
+def _far(room: _Room, indoor_m: float, wall_m: float = 0.0) -> float:
+    """Farthest planned range: ``indoor_m`` in a room; outdoors up to 20 m (small, far people)."""
+    if room.outdoor:
+        return min(20.0, room.x_hi - wall_m)
+    return min(indoor_m, room.x_hi - wall_m)
+
+
 def _maybe_sit(rng: np.random.Generator, wp: np.ndarray, p: float) -> tuple[np.ndarray, tuple]:
     """With probability ``p``, insert a 2–3.5 s sit at a waypoint in the middle of the path."""
     if rng.random() >= p or len(wp) < 3:
@@ -384,7 +391,7 @@ def _walk(rng: np.random.Generator, duration: float) -> ScenarioSpec:
     room, amb = _common(rng)
     speed = float(rng.uniform(0.8, 1.5))
     wp, sits = _maybe_sit(
-        rng, _wander(rng, duration, 2.5, min(8.0, room.x_hi), room.y_lo, room.y_hi, speed), 0.3
+        rng, _wander(rng, duration, 2.5, _far(room, 8.0), room.y_lo, room.y_hi, speed), 0.3
     )
     plan = _Plan(room, amb, (random_person(rng, amb), Trajectory(_extend(wp, duration + 1), sits)))
     if rng.random() < 0.6:
@@ -425,7 +432,7 @@ def _approach_recede(rng: np.random.Generator, duration: float) -> ScenarioSpec:
 def _turn(rng: np.random.Generator, duration: float) -> ScenarioSpec:
     room, amb = _common(rng)
     speed = float(rng.uniform(0.7, 1.2))
-    cx, r = float(rng.uniform(4.0, min(6.5, room.x_hi - 1.5))), float(rng.uniform(0.8, 1.4))
+    cx, r = float(rng.uniform(4.0, _far(room, 6.5, 1.5))), float(rng.uniform(0.8, 1.4))
     cy = (room.y_lo + room.y_hi) / 2 if room.kind == "corridor" else 0.0
     r = min(r, (room.y_hi - room.y_lo) / 2)
     pts = []
@@ -498,7 +505,7 @@ def _crossing(rng: np.random.Generator, duration: float) -> ScenarioSpec:
 def _heat_clutter(rng: np.random.Generator, duration: float) -> ScenarioSpec:
     room, amb = _common(rng)
     speed = float(rng.uniform(0.8, 1.3))
-    wp = _wander(rng, duration, 3.0, min(7.5, room.x_hi), room.y_lo, room.y_hi, speed)
+    wp = _wander(rng, duration, 3.0, _far(room, 7.5), room.y_lo, room.y_hi, speed)
     plan = _Plan(
         room,
         amb,
@@ -676,7 +683,9 @@ def _ego_motion(rng: np.random.Generator, duration: float) -> ScenarioSpec:
 _VFOV_HALF = np.arctan(96.0 / 274.5)  # the default 256×192, 50° camera
 
 
-def _viewpoint(rng: np.random.Generator, elevated: bool) -> tuple[dict[str, float], float, float]:
+def _viewpoint(
+    rng: np.random.Generator, elevated: bool, far_m: float = 9.0
+) -> tuple[dict[str, float], float, float]:
     """Camera mounting and the ground range ``(x_lo, x_hi)`` where walkers stay fully in view.
 
     Elevated: 3–10 m up (a mast, a balcony, a gantry: the public thermal benchmarks' view),
@@ -685,7 +694,7 @@ def _viewpoint(rng: np.random.Generator, elevated: bool) -> tuple[dict[str, floa
     """
     if not elevated:
         h = float(rng.uniform(0.4, 1.5))
-        return {"camera_height_m": h, "camera_pitch_deg": float(rng.uniform(0.0, 6.0))}, 2.5, 9.0
+        return {"camera_height_m": h, "camera_pitch_deg": float(rng.uniform(0.0, 6.0))}, 2.5, far_m
     h = float(rng.uniform(3.0, 10.0))
     pitch = float(np.arctan2(h, rng.uniform(8.0, 25.0)))
     near = h / np.tan(pitch + _VFOV_HALF * 0.85)
@@ -716,7 +725,7 @@ def _offset_path(wp: np.ndarray, lateral_m: float, lag_s: float) -> np.ndarray:
 def _side_by_side(rng: np.random.Generator, duration: float) -> ScenarioSpec:
     elevated = rng.random() < 0.4
     room, amb = _common(rng, outdoor_p=1.0 if elevated else 0.6)
-    vp, x_lo, x_hi = _viewpoint(rng, elevated)
+    vp, x_lo, x_hi = _viewpoint(rng, elevated, _far(room, 9.0))
     x_hi = min(x_hi, room.x_hi - 1.0)
     speed = float(rng.uniform(0.7, 1.4))
     gap = float(rng.uniform(0.55, 0.95)) * (1 if rng.random() < 0.5 else -1)
@@ -756,7 +765,7 @@ def _crowd(rng: np.random.Generator, duration: float) -> ScenarioSpec:
     elevated = rng.random() < 0.5
     kind = None if elevated or rng.random() < 0.7 else "classroom"
     room, amb = _common(rng, kind, outdoor_p=1.0)
-    vp, x_lo, x_hi = _viewpoint(rng, elevated)
+    vp, x_lo, x_hi = _viewpoint(rng, elevated, _far(room, 9.0))
     x_hi = min(x_hi, room.x_hi - 1.0)
     speed = float(rng.uniform(0.8, 1.4))
     wp = _wander(rng, duration, x_lo, x_hi, room.y_lo, room.y_hi, speed, pause_p=0.2)
