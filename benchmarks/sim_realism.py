@@ -149,7 +149,9 @@ def figures(out: Path) -> None:
             cv2.rectangle(img, (x, y), (x + w - 1, y + h - 1), (0, 220, 0), 1)
         cv2.putText(img, name, (4, 12), font, 0.4, (0, 220, 255), 1)
         tiles.append(img)
-    sheet = np.vstack([np.hstack(tiles[i : i + 3]) for i in range(0, 9, 3)])
+    while len(tiles) % 4:
+        tiles.append(np.zeros_like(tiles[0]))
+    sheet = np.vstack([np.hstack(tiles[i : i + 4]) for i in range(0, len(tiles), 4)])
     cv2.imwrite(str(out / "sim_scenarios.png"), sheet)
     spec = build_scenario("walk", 3, 2.0)
     row = []
@@ -245,12 +247,12 @@ def main() -> None:
     ap.add_argument("--contact-sheet", type=Path, metavar="PNG")
     ap.add_argument("--no-lidar", action="store_true", help="skip the LiDAR tables")
     args = ap.parse_args()
+    if args.figures:
+        figures(args.figures)
     if args.probe:
         probe(args.shared, args.sim_sequences, args.contact_sheet)
     if args.no_lidar:
         return
-    if args.figures:
-        figures(args.figures)
     fill_and_spacing()
     person_points()
     sweep_vs_real(args.shared)

@@ -70,7 +70,13 @@ def render_rgb(
     albedo[~static] = people_rgb[ids[~static] - 1000]
     shade = np.full(ids.shape, ambient, np.float32)
     T_cw = cam["T_wc"].inverse()
-    for light in sim.spec.scene.lights:
+    scene = sim.spec.scene
+    if scene.daylight > 0:
+        # Outdoors: sunlight and skylight from above (a fixed direction, world z up).
+        sun_c = T_cw.R @ np.array([0.35, 0.25, 0.9]) / np.linalg.norm([0.35, 0.25, 0.9])
+        cos = np.sum(n * sun_c, axis=-1)
+        shade += light_scale * 2.0 * scene.daylight * (0.35 + 0.65 * np.maximum(cos, 0))
+    for light in scene.lights:
         lc = T_cw.apply(np.asarray(light))
         v = lc - pts
         d2 = np.sum(v * v, axis=-1)

@@ -114,6 +114,8 @@ class Scene:
     lights: list[tuple[float, float, float]] = field(default_factory=list)
     #: temperature of what surfaces reflect (default: the ambient; outdoors partly the sky)
     reflected_c: float | None = None
+    #: outdoor daylight for the visible rendering (0 indoors and at night, up to 1 at midday)
+    daylight: float = 0.0
     _tables: dict | None = field(default=None, repr=False)
 
     @property
@@ -504,6 +506,7 @@ def build_outdoor(
         kind, a, RoomShell((-S, -S, 0.0), (S, S, 0.8 * S)), (sky, sky, sky, sky, ground, top)
     )
     scene.reflected_c = 0.5 * a + 0.5 * horizon
+    scene.daylight = float(0.25 + 0.75 * sun) if sun > 0 else 0.0
     place = _Placer(np.vstack([keep_clear_xy, [[0.0, 0.0], [0.6, 0.0], [1.2, 0.0]]]), 0.6)
     obj = scene.objects
 
