@@ -39,14 +39,16 @@ def test_outdoor_sky_is_cold_and_has_no_depth_or_lidar() -> None:
 
 
 def test_elevated_view_looks_down_on_small_people() -> None:
-    spec = build_scenario("elevated", 3, 2.0)
-    vp = spec.camera["viewpoint"]
-    assert 3.0 <= vp["camera_height_m"] <= 10.0 and vp["camera_pitch_deg"] > 5.0
-    sim = Simulator(spec, SMALL, seed=3)
-    assert sim.rig.camera_height_m == vp["camera_height_m"]
-    boxes = [sim.thermal_frame(i).box_xywh for i in range(0, 50, 10)]
-    h = [b[3] for b in boxes if np.all(np.isfinite(b))]
-    assert h and max(h) < 40  # a person 8-35 m away in a 96-px-high image
+    h = []
+    for seed in (3, 4, 5):
+        spec = build_scenario("elevated", seed, 2.0)
+        vp = spec.camera["viewpoint"]
+        assert 3.0 <= vp["camera_height_m"] <= 22.0 and vp["camera_pitch_deg"] > 5.0  # mast, drone
+        sim = Simulator(spec, SMALL, seed=seed)
+        assert sim.rig.camera_height_m == vp["camera_height_m"]
+        boxes = [sim.thermal_frame(i).box_xywh for i in range(0, 50, 5)]
+        h += [b[3] for b in boxes if np.all(np.isfinite(b))]
+    assert h and max(h) < 40  # people 8-35 m away in a 96-px-high image
 
 
 def test_camera_variation_is_per_sequence_and_can_be_switched_off() -> None:

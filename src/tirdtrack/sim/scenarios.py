@@ -684,17 +684,26 @@ _VFOV_HALF = np.arctan(96.0 / 274.5)  # the default 256×192, 50° camera
 
 
 def _viewpoint(
-    rng: np.random.Generator, elevated: bool, far_m: float = 9.0
+    rng: np.random.Generator, elevated: bool, far_m: float = 9.0, drone_p: float = 0.0
 ) -> tuple[dict[str, float], float, float]:
     """Camera mounting and the ground range ``(x_lo, x_hi)`` where walkers stay fully in view.
 
     Elevated: 3–10 m up (a mast, a balcony, a gantry: the public thermal benchmarks' view),
-    pitched so that the optical axis meets the ground 8–25 m ahead. Else the robot's own
-    0.4–1.5 m, level or slightly down.
+    pitched so that the optical axis meets the ground 8–25 m ahead; with probability
+    ``drone_p`` a drone's view instead, 10–22 m up looking 35–60° down (people 10–25 px
+    high, seen from above, as in HIT-UAV). Else the robot's own 0.4–1.5 m, level or slightly
+    down.
     """
     if not elevated:
         h = float(rng.uniform(0.4, 1.5))
         return {"camera_height_m": h, "camera_pitch_deg": float(rng.uniform(0.0, 6.0))}, 2.5, far_m
+    if rng.random() < drone_p:
+        h = float(rng.uniform(10.0, 22.0))
+        pitch = float(np.deg2rad(rng.uniform(35.0, 60.0)))
+        near = h / np.tan(min(pitch + _VFOV_HALF * 0.7, np.deg2rad(88.0)))
+        far = h / np.tan(pitch - _VFOV_HALF * 0.7)
+        vp = {"camera_height_m": h, "camera_pitch_deg": float(np.rad2deg(pitch))}
+        return vp, float(near + 0.5), float(max(far - 0.5, near + 3.0))
     h = float(rng.uniform(3.0, 10.0))
     pitch = float(np.arctan2(h, rng.uniform(8.0, 25.0)))
     near = h / np.tan(pitch + _VFOV_HALF * 0.85)
@@ -799,8 +808,9 @@ def _crowd(rng: np.random.Generator, duration: float) -> ScenarioSpec:
 
 
 def _elevated(rng: np.random.Generator, duration: float) -> ScenarioSpec:
-    room, amb = _common(rng, outdoor_p=1.0)
-    vp, x_lo, x_hi = _viewpoint(rng, True)
+    vp, x_lo, x_hi = _viewpoint(rng, True, drone_p=0.35)
+    # The walkable area must reach as far as the view does.
+    room, amb = _common(rng, outdoor_p=1.0, length_m=max(x_hi + 2.0, float(rng.uniform(18, 32))))
     x_hi = min(x_hi, room.x_hi - 1.0)
     speed = float(rng.uniform(0.7, 1.6))
     wp = _wander(rng, duration, x_lo, x_hi, room.y_lo, room.y_hi, speed, pause_p=0.25)
@@ -874,7 +884,8 @@ SCENARIOS: dict[str, Scenario] = {
         ),
         Scenario(
             "elevated",
-            "camera 3–10 m up, looking down on a park, street or plaza; small walking people",
+            "camera 3–10 m up (or a drone's 10–22 m) looking down on a park, street or plaza; "
+            "small walking people",
             _elevated,
         ),
     )
