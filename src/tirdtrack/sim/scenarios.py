@@ -733,8 +733,10 @@ def _offset_path(wp: np.ndarray, lateral_m: float, lag_s: float) -> np.ndarray:
 
 def _side_by_side(rng: np.random.Generator, duration: float) -> ScenarioSpec:
     elevated = rng.random() < 0.4
-    room, amb = _common(rng, outdoor_p=1.0 if elevated else 0.6)
-    vp, x_lo, x_hi = _viewpoint(rng, elevated, _far(room, 9.0))
+    room, amb = _common(
+        rng, outdoor_p=1.0 if elevated else 0.6, length_m=40.0 if elevated else None
+    )
+    vp, x_lo, x_hi = _viewpoint(rng, elevated, _far(room, 9.0), drone_p=0.25)
     x_hi = min(x_hi, room.x_hi - 1.0)
     speed = float(rng.uniform(0.7, 1.4))
     gap = float(rng.uniform(0.55, 0.95)) * (1 if rng.random() < 0.5 else -1)
@@ -773,8 +775,8 @@ def _side_by_side(rng: np.random.Generator, duration: float) -> ScenarioSpec:
 def _crowd(rng: np.random.Generator, duration: float) -> ScenarioSpec:
     elevated = rng.random() < 0.5
     kind = None if elevated or rng.random() < 0.7 else "classroom"
-    room, amb = _common(rng, kind, outdoor_p=1.0)
-    vp, x_lo, x_hi = _viewpoint(rng, elevated, _far(room, 9.0))
+    room, amb = _common(rng, kind, outdoor_p=1.0, length_m=40.0 if elevated else None)
+    vp, x_lo, x_hi = _viewpoint(rng, elevated, _far(room, 9.0), drone_p=0.25)
     x_hi = min(x_hi, room.x_hi - 1.0)
     speed = float(rng.uniform(0.8, 1.4))
     wp = _wander(rng, duration, x_lo, x_hi, room.y_lo, room.y_hi, speed, pause_p=0.2)
