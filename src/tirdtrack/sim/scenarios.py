@@ -832,8 +832,8 @@ SCENARIOS: dict[str, Scenario] = {
     for s in (
         Scenario(
             "walk",
-            "target wanders 2.5–8 m ahead, pauses, may sit down; a bystander "
-            "may sit or walk behind",
+            "target wanders 2.5–8 m ahead (outdoors, 60 %: up to 20 m), pauses, may sit "
+            "down; a bystander may sit or walk behind",
             _walk,
         ),
         Scenario(
