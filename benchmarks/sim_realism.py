@@ -186,6 +186,20 @@ def probe(shared: Path, n_seq: int, sheet: Path | None) -> None:
             if "hituav" in k or k == "pooled"
         }
     )
+    # The real sources are all outdoor: the same probe on the outdoor simulated sequences only.
+    from tirdtrack.sim.realism import subset
+    from tirdtrack.sim.scene import OUTDOOR_KINDS
+
+    outdoor = subset(sim, lambda g: g.rsplit(":", 1)[-1] in OUTDOOR_KINDS)
+    if len(set(outdoor.groups)) >= 5:
+        res_out = run_probe(real, outdoor)
+        res.update(
+            {
+                k + f" [outdoor sim only, {len(outdoor.crops)} crops]": v
+                for k, v in res_out.items()
+                if not k.startswith("held")
+            }
+        )
     print(
         f"### Real vs simulated probe (person crops; {len(sim.crops)} simulated crops from "
         f"{n_seq} sequences; real: " + ", ".join(f"{r.source} {len(r.crops)}" for r in real) + ")\n"

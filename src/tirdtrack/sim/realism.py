@@ -342,7 +342,18 @@ def load_sim(
             f = render(i)
             if i % step or f.agc is None:
                 continue
-            added = f.visible_fraction >= 0.5 and cs.add(f.agc, f.box_xywh, f"{name}:{seed}")
+            group = f"{name}:{seed}:{spec.scene.kind}"
+            added = f.visible_fraction >= 0.5 and cs.add(f.agc, f.box_xywh, group)
             if added and i % (step * 5) == 0:
                 cs.add_frame(f.agc, f.box_xywh)
     return cs
+
+
+def subset(cs: CropSet, keep) -> CropSet:
+    """The crops of ``cs`` whose group satisfies ``keep(group)`` (frames are not kept)."""
+    out = CropSet(cs.source)
+    for c, g in zip(cs.crops, cs.groups, strict=True):
+        if keep(g):
+            out.crops.append(c)
+            out.groups.append(g)
+    return out
