@@ -215,9 +215,12 @@ def test_silhouette_edges_are_cooler_than_the_centre() -> None:
     for part in (8, 9):  # the thighs: their outer rims are silhouette against the room
         limb = f.ids == PERSON_ID0 + part
         rows = np.flatnonzero(limb.sum(1) > 3)
-        r = rows[len(rows) // 2]
-        cols = np.flatnonzero(limb[r])
-        outer = cols[0] if cols[0] < centre_col else cols[-1]
-        middle = cols[len(cols) // 2]
+        diffs = []
+        # Along the middle half of the thigh (the clothing texture averages out over rows).
+        for r in rows[len(rows) // 4 : 3 * len(rows) // 4]:
+            cols = np.flatnonzero(limb[r])
+            outer = cols[0] if cols[0] < centre_col else cols[-1]
+            middle = cols[len(cols) // 2]
+            diffs.append(f.temp_c[r, middle] - f.temp_c[r, outer])
         # Same cloth temperature; the grazing view at the rim emits less.
-        assert f.temp_c[r, middle] - f.temp_c[r, outer] > 0.3
+        assert float(np.mean(diffs)) > 0.3
