@@ -26,7 +26,8 @@ def test_written_frames_match_the_simulator(tmp_path: Path) -> None:
             d, np.rint(f.depth_m.astype(np.float64) / 0.001) * 0.001, atol=1e-6
         )
         true_mm = read_image(out / DEPTH_TRUE_DIR / f"{f.index:06d}.png")
-        np.testing.assert_array_equal(true_mm, np.rint(f.depth_true_m * 1000).astype(np.uint16))
+        ref = np.clip(np.rint(f.depth_true_m * 1000), 0, 65535).astype(np.uint16)
+        np.testing.assert_array_equal(true_mm, ref)  # beyond 65.5 m (outdoors) saturates
         np.testing.assert_array_equal(seq.gt_xywh[f.index], f.box_xywh)
         assert seq.per_frame["visible_px"][f.index] == f.visible_px
         assert seq.per_frame["visible_fraction"][f.index] == pytest.approx(f.visible_fraction)
@@ -40,3 +41,26 @@ def test_existing_sequence_is_not_overwritten(tmp_path: Path) -> None:
     simulate_sequence(tmp_path / "seq", "walk", 1, 1, rig=rig)
     with pytest.raises(ValueError, match="already holds"):
         simulate_sequence(tmp_path / "seq", "walk", 1, 1, rig=rig)
+
+
+def test_suite_records_the_simulator_version(tmp_path: Path) -> None:
+    from tirdtrack.sim import SIM_VERSION
+    from tirdtrack.sim.writer import simulate_suite
+
+    paths = simulate_suite(tmp_path / "suite", "val", 0, 1, 1, rig=Rig(width=64, height=48))
+    assert (tmp_path / "suite" / "sim_version.txt").read_text() == f"{SIM_VERSION}\n"
+    meta = read_sequence(paths[0]).meta
+    assert meta.provenance["sim_version"] == SIM_VERSION
+
+
+def test_agc_option_writes_the_8bit_video(tmp_path: Path) -> None:
+    rig = Rig(width=64, height=48)
+    out = simulate_sequence(tmp_path / "seq", "walk", 2, 3, rig=rig, tir="agc")
+    seq = read_sequence(out)
+    assert seq.meta.tir.bit_depth == 8 and seq.meta.tir.kind == "agc"
+    sim = Simulator(build_scenario("walk", 2, 3 / rig.fps), rig, seed=2)
+    for f in sim.frames(3):
+        np.testing.assert_array_equal(seq.load("tir", f.index), f.agc)
+    assert "--tir agc" in seq.meta.provenance["command"]
+    with pytest.raises(ValueError, match="--tir 'x'"):
+        simulate_sequence(tmp_path / "b", "walk", 2, 1, rig=rig, tir="x")
