@@ -149,3 +149,35 @@ def test_track_with_a_checkpoint(tmp_path: Path, capsys: pytest.CaptureFixture[s
     args = ["track", "--model", str(raw), "--dataset", str(data), "--out", str(tmp_path / "x")]
     assert main([*args, "--no-progress"]) == EXIT_BAD_INPUT
     assert "needs raw counts but the frames are 8-bit AGC" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ["../../x", "sub/dir", "x" * 300])
+def test_sequence_name_from_meta_cannot_escape_out(
+    name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import json
+
+    data = _dataset(tmp_path / "deep" / "data")
+    meta = data / "s0" / "meta.json"
+    d = json.loads(meta.read_text())
+    d["name"] = name
+    meta.write_text(json.dumps(d))
+    out = tmp_path / "deep" / "data" / "res"
+    args = ["track", "--tracker", "identity", "--dataset", str(data / "s0"), "--out", str(out)]
+    assert main([*args, "--no-progress"]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert f"{meta}: meta: sequence name" in err and len(err.strip().splitlines()) == 1
+    assert not list(tmp_path.rglob("x*.txt")) and not out.exists()
+
+
+def test_directory_as_groundtruth_is_a_clean_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    data = _dataset(tmp_path / "data")
+    gt = data / "s0" / "groundtruth.txt"
+    gt.unlink()
+    gt.mkdir()
+    args = ["track", "--tracker", "identity", "--dataset", str(data), "--out", str(tmp_path / "r")]
+    assert main([*args, "--no-progress"]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert str(gt) in err and "Traceback" not in err

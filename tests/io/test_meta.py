@@ -124,3 +124,81 @@ def test_malformed_meta_names_file_and_fault(
 def test_meta_from_dict_is_inverse_of_meta_to_dict() -> None:
     meta = tiny_meta(tir=None, camera=None, T_cam_lidar=None, t_ns=())
     _assert_same(meta_from_dict(meta_to_dict(meta)), meta)
+
+
+# -- hardening (issue 20): values the format documentation calls invalid are refused ------------
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        ({"name": "../../x"}, r"meta\.json: meta: sequence name '\.\./\.\./x' contains a path"),
+        ({"name": "sub/dir"}, r"contains a path separator"),
+        ({"name": "x" * 300}, r"sequence name has 300 characters \(at most 200\)"),
+        ({"name": ".hidden"}, r"starts with '\.'"),
+        ({"name": ""}, r"sequence name is empty"),
+        ({"name": "a\nb"}, r"control character"),
+        ({"fps": 0}, r"key 'fps' must be > 0, got 0"),
+        ({"fps": -25}, r"key 'fps' must be > 0, got -25"),
+        ({"fps": 1e999}, r"key 'fps' must be finite"),
+        ({"fps": 10**400}, r"key 'fps' must be finite"),
+        ({"t_ns": [5, 4, 6, 7, 8]}, r"'t_ns' must increase strictly: frame 1 \(4\) is not after"),
+        ({"t_ns": [1, 1, 2, 3, 4]}, r"'t_ns' must increase strictly"),
+        ({"t_ns": [0, 1, 2, 3, 2**70]}, r"'t_ns' holds a value outside the int64 range"),
+        ({"depth_scale_m": 1e-320}, r"'depth_scale_m' must be a positive number"),
+        ({"depth_scale_m": 1e308}, r"'depth_scale_m' must be a positive number"),
+        ({"tir": {"counts_to_c_gain": False}}, r"'tir\.counts_to_c_gain' must be a number or null"),
+        ({"tir": {"counts_to_c_gain": "0.04"}}, r"'tir\.counts_to_c_gain' must be a number"),
+        ({"tir": {"bit_depth": True}}, r"'tir\.bit_depth' must be 8 or 16, got True"),
+        ({"per_frame": []}, r"'per_frame' must be an object or null, got \[\]"),
+        ({"per_frame": {"file": "../x.npz", "arrays": []}}, r"plain \.npz file name"),
+        ({"per_frame": {"file": "p.npz", "arrays": [1]}}, r"list of identifier names"),
+        ({"modalities": [{"a": 1}]}, r"'modalities' must be a list of distinct names"),
+        ({"width": 100000, "height": 100000}, r"image size 100000x100000 outside the limits"),
+        ({"n_frames": 10**12}, r"n_frames must be in 0\.\.1000000"),
+    ],
+)
+def test_invalid_values_are_refused_naming_the_file(
+    tmp_path: Path, edit: dict, message: str
+) -> None:
+    with pytest.raises(DatasetError, match=message) as info:
+        read_meta(_write_broken(tmp_path, edit))
+    assert str(tmp_path / "meta.json") in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("camera", "message"),
+    [
+        ({"width": "16"}, r"'camera\.width' must be an integer, got '16'"),
+        ({"width": 16.5}, r"'camera\.width' must be an integer, got 16\.5"),
+        ({"height": 0}, r"image size 16x0 outside the limits"),
+        ({"fx": True}, r"'camera\.fx' must be a number, got True"),
+        ({"dist": [0.1] * 6}, r"'camera\.dist' must be a list of at most 5 numbers"),
+    ],
+)
+def test_invalid_camera_values_are_refused(tmp_path: Path, camera: dict, message: str) -> None:
+    cam = {"fx": 20.0, "fy": 20.0, "cx": 7.5, "cy": 5.5, "width": 16, "height": 12, **camera}
+    with pytest.raises(DatasetError, match=message):
+        read_meta(_write_broken(tmp_path, {"camera": cam}))
+
+
+def test_deep_nesting_and_size_and_bad_utf8_name_the_file(tmp_path: Path) -> None:
+    p = _write_broken(tmp_path, {})
+    d = json.loads(p.read_text())
+    d["extra"] = {"deep": json.loads("[" * 40 + "]" * 40)}
+    p.write_text(json.dumps(d))
+    with pytest.raises(DatasetError, match=r"meta\.json: nested deeper than 32 levels"):
+        read_meta(p)
+    p.write_text('{"extra": ' + "[" * 100_000 + "]" * 100_000 + "}")
+    with pytest.raises(DatasetError, match=r"meta\.json: JSON nested deeper than 32 levels"):
+        read_meta(p)
+    p.write_bytes(b'{"name": "\xff\xfe"}')
+    with pytest.raises(DatasetError, match=r"meta\.json: file is not UTF-8 text"):
+        read_meta(p)
+    p.unlink()
+    p.mkdir()
+    with pytest.raises(DatasetError, match=r"meta\.json: file is not a regular file"):
+        read_meta(p)
+    p.rmdir()
+    p.symlink_to(p)  # a symlink loop
+    with pytest.raises(DatasetError, match=r"meta\.json: cannot open file: Too many levels"):
+        read_meta(p)

@@ -131,3 +131,41 @@ def test_untrained_tiny_model_on_simulated_sequence(sim_dataset: Path) -> None:
         np.all(b[:, :2] >= 0) and np.all(b[:, 0] + b[:, 2] <= W) and np.all(b[:, 1] + b[:, 3] <= H)
     )
     assert np.all(np.isfinite(res.confidence))
+
+
+@pytest.mark.parametrize("name", ["../../x", "sub/dir", "x" * 300, ".."])
+def test_result_files_never_land_outside_out(
+    name: str, blob_dataset: Callable[..., Path], tmp_path: Path
+) -> None:
+    from dataclasses import replace
+
+    from tirdtrack.core.sequence import Sequence
+    from tirdtrack.io import DatasetError
+
+    seq = read_dataset(blob_dataset(n_seq=1))[0]
+    # Sequence bypasses SequenceMeta's own check only through object.__setattr__: what a
+    # foreign reader with a bug could hand over.
+    meta = replace(seq.meta, name="ok")
+    object.__setattr__(meta, "name", name)
+    evil = Sequence(meta, seq.gt_xywh, {"tir": seq._loaders["tir"]})
+    out = tmp_path / "a" / "b" / "out"
+    before = sorted(p for p in tmp_path.rglob("*") if "dataset" not in p.parts)
+    with pytest.raises(DatasetError, match="cannot hold results"):
+        run_dataset(TrackerSpec("identity"), [evil], out, progress=False)
+    after = sorted(p for p in tmp_path.rglob("*") if "dataset" not in p.parts and p != out)
+    assert [p for p in after if p not in before and not p.is_dir()] == []
+
+
+def test_result_symlink_out_of_the_folder_is_not_followed(
+    blob_dataset: Callable[..., Path], tmp_path: Path
+) -> None:
+    from tirdtrack.io import DatasetError
+
+    seqs = read_dataset(blob_dataset(n_seq=1))
+    out = tmp_path / "out"
+    out.mkdir()
+    target = tmp_path / "elsewhere.txt"
+    (out / "walk0.txt").symlink_to(target)
+    with pytest.raises(DatasetError, match="would be written outside"):
+        run_dataset(TrackerSpec("identity"), seqs, out, progress=False)
+    assert not target.exists()

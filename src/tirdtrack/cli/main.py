@@ -18,6 +18,7 @@ import sys
 from collections.abc import Sequence
 
 from tirdtrack import __version__
+from tirdtrack.core.errors import one_line
 
 #: (command, module, one-line help). Add a line here when a command lands.
 COMMANDS: tuple[tuple[str, str, str], ...] = (
@@ -85,7 +86,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args._run(args) or 0)
     except (InputError, FileNotFoundError, ValueError) as exc:
-        print(f"tirdtrack {args.command}: error: {exc}", file=sys.stderr)
+        print(f"tirdtrack {args.command}: error: {one_line(str(exc))}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as exc:
+        # A folder where a file was expected, a symlink loop, no permission, a full disk: the
+        # OS names the path; no traceback for what is the user's file system, not our bug.
+        where = f"{exc.filename}: " if exc.filename else ""
+        fault = exc.strerror or str(exc)
+        print(f"tirdtrack {args.command}: error: {where}{one_line(fault)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print(f"tirdtrack {args.command}: interrupted", file=sys.stderr)

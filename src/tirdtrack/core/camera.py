@@ -9,12 +9,33 @@ point; :meth:`PinholeCamera.pixel_index` does the rounding from a projection to 
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-__all__ = ["PinholeCamera"]
+__all__ = ["MAX_IMAGE_PIXELS", "MAX_IMAGE_SIDE", "PinholeCamera", "image_size_fault"]
+
+#: largest image side and pixel count accepted anywhere (a 16-bit 8192x8192 frame is 128 MiB);
+#: checked before allocation (docs/dataset-format.md, "Limits").
+MAX_IMAGE_SIDE = 16384
+MAX_IMAGE_PIXELS = 1 << 26
+
+
+def image_size_fault(width: object, height: object) -> str | None:
+    """Why ``width x height`` is no valid image size, or ``None``: both integers (not bool,
+    not strings, not fractional), sides ``1..MAX_IMAGE_SIDE``, at most ``MAX_IMAGE_PIXELS``."""
+    for name, v in (("width", width), ("height", height)):
+        if isinstance(v, bool) or not isinstance(v, numbers.Integral):
+            return f"image {name} must be an integer, got {v!r}"
+    w, h = int(width), int(height)  # type: ignore[call-overload]
+    if not (1 <= w <= MAX_IMAGE_SIDE and 1 <= h <= MAX_IMAGE_SIDE) or w * h > MAX_IMAGE_PIXELS:
+        return (
+            f"image size {w}x{h} outside the limits (sides 1..{MAX_IMAGE_SIDE}, at most "
+            f"{MAX_IMAGE_PIXELS} pixels)"
+        )
+    return None
 
 
 @dataclass(frozen=True)
@@ -49,8 +70,9 @@ class PinholeCamera:
             raise ValueError(
                 f"camera: focal lengths must be positive, got fx={self.fx}, fy={self.fy}"
             )
-        if int(self.width) <= 0 or int(self.height) <= 0:
-            raise ValueError(f"camera: image size must be positive, got {self.width}x{self.height}")
+        fault = image_size_fault(self.width, self.height)
+        if fault is not None:
+            raise ValueError(f"camera: {fault}")
         object.__setattr__(self, "width", int(self.width))
         object.__setattr__(self, "height", int(self.height))
         if not (0 <= self.cx <= self.width and 0 <= self.cy <= self.height):

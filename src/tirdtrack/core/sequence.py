@@ -8,21 +8,64 @@ until a frame is touched. A modality that a sequence lacks is ``None`` — never
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from .camera import PinholeCamera
+from .camera import MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, PinholeCamera, image_size_fault
 from .transforms import RigidTransform
 
-__all__ = ["MODALITIES", "Frame", "Sequence", "SequenceMeta", "TirEncoding"]
+__all__ = [
+    "MAX_FRAMES",
+    "MAX_IMAGE_PIXELS",
+    "MAX_IMAGE_SIDE",
+    "MAX_NAME_LEN",
+    "MODALITIES",
+    "Frame",
+    "Sequence",
+    "SequenceMeta",
+    "TirEncoding",
+    "sequence_name_fault",
+]
 
 #: Modalities a sequence may carry, in the order used everywhere (configs, tokens, file folders).
 MODALITIES = ("tir", "depth", "rgb")
 
 SCHEMA_VERSION = 1
+
+# Limits (docs/dataset-format.md, "Limits"): checked before anything is allocated, so a file that
+# claims a 100000x100000 camera or 10^12 frames fails with a message instead of a MemoryError.
+#: longest sequence name; result files append up to 17 characters and most filesystems stop at 255.
+MAX_NAME_LEN = 200
+#: longest sequence (frame files are named with 6 digits).
+MAX_FRAMES = 1_000_000
+
+
+def sequence_name_fault(name: object) -> str | None:
+    """Why ``name`` cannot name a sequence, or ``None`` if it can.
+
+    A sequence name becomes a file name (``<results>/<name>.txt``), so it must be a single path
+    component: non-empty, at most :data:`MAX_NAME_LEN` characters, no ``/`` or ``\\``, no control
+    characters, not ``.``/``..`` and not starting with ``.`` (hidden and temporary files).
+    """
+    if not isinstance(name, str):
+        return f"sequence name must be a string, got {type(name).__name__}"
+    if not name or not name.strip():
+        return "sequence name is empty"
+    if len(name) > MAX_NAME_LEN:
+        return f"sequence name has {len(name)} characters (at most {MAX_NAME_LEN})"
+    if "/" in name or "\\" in name:
+        return f"sequence name {name!r} contains a path separator (it must be one path component)"
+    if any(ord(c) < 32 or ord(c) == 127 for c in name):
+        return f"sequence name {name!r} contains a control character"
+    if name.startswith("."):
+        return f"sequence name {name!r} starts with '.' (reserved for hidden and temporary files)"
+    if name != name.strip():
+        return f"sequence name {name!r} starts or ends with whitespace"
+    return None
 
 
 @dataclass(frozen=True)
@@ -77,6 +120,24 @@ class SequenceMeta:
     schema_version: int = SCHEMA_VERSION
 
     def __post_init__(self) -> None:
+        fault = sequence_name_fault(self.name)
+        if fault is not None:
+            raise ValueError(f"meta: {fault}")
+        if not 0 <= self.n_frames <= MAX_FRAMES:
+            raise ValueError(
+                f"meta {self.name}: n_frames must be in 0..{MAX_FRAMES}, got {self.n_frames}"
+            )
+        size_fault = image_size_fault(self.width, self.height)
+        if size_fault is not None:
+            raise ValueError(f"meta {self.name}: {size_fault}")
+        # fps divides every derived timestamp (t_ns(i) = i * 1e9 / fps): 0, NaN, inf fail here.
+        if not (math.isfinite(self.fps) and self.fps > 0):
+            raise ValueError(f"meta {self.name}: fps must be a finite number > 0, got {self.fps}")
+        if not (math.isfinite(self.depth_scale_m) and self.depth_scale_m > 0):
+            raise ValueError(
+                f"meta {self.name}: depth_scale_m must be a finite number > 0, "
+                f"got {self.depth_scale_m}"
+            )
         if self.t_ns and len(self.t_ns) != self.n_frames:
             raise ValueError(
                 f"meta {self.name}: {len(self.t_ns)} timestamps for {self.n_frames} frames"

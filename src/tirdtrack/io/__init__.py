@@ -10,14 +10,9 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-__all__ = ["DatasetError"]
+from tirdtrack.core.errors import DatasetError, one_line
 
-
-class DatasetError(ValueError):
-    """A file on disk is missing, malformed or inconsistent; the message names file and fault.
-
-    Subclasses ``ValueError`` so that the CLI maps it to exit code 2.
-    """
+__all__ = ["DatasetError", "one_line"]
 
 
 #: public name → submodule that defines it.

@@ -14,6 +14,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from tirdtrack.core.atomic import atomic_write_bytes
+
 from . import DatasetError
 
 __all__ = ["IMAGE_SUFFIXES", "read_image", "read_image_size", "write_image"]
@@ -124,5 +126,4 @@ def write_image(path: str | Path, image: np.ndarray, png_compression: int = 1) -
     ok, enc = cv2.imencode(path.suffix, img, params)
     if not ok:
         raise ValueError(f"{path}: encoding as {path.suffix} failed")
-    enc.tofile(path)
-    return path
+    return atomic_write_bytes(path, enc.tobytes(), fsync=False)

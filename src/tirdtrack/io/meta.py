@@ -13,6 +13,7 @@ from __future__ import annotations
 import difflib
 import json
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,7 +21,9 @@ from typing import Any
 
 import numpy as np
 
+from tirdtrack.core.atomic import atomic_write_text
 from tirdtrack.core.camera import PinholeCamera
+from tirdtrack.core.errors import MAX_JSON_BYTES, MAX_NESTING, load_json_bounded
 from tirdtrack.core.sequence import MODALITIES, SCHEMA_VERSION, SequenceMeta, TirEncoding
 from tirdtrack.core.transforms import RigidTransform
 
@@ -61,6 +64,7 @@ _SCHEMA: dict[str, tuple[tuple[type, ...], bool]] = {
     "extra": ((dict,), False),
     "per_frame": ((dict, type(None)), False),
 }
+_ARRAY_NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]{0,99}$")
 _TIR_KEYS = ("bit_depth", "kind", "counts_to_c_gain", "counts_to_c_offset")
 _CAMERA_KEYS = ("fx", "fy", "cx", "cy", "width", "height", "dist")
 
@@ -134,6 +138,65 @@ def _is_type(value: Any, types: tuple[type, ...]) -> bool:
     return isinstance(value, types)
 
 
+#: ``depth_scale_m`` bounds: a micrometre to a metre per PNG unit (1e-320 overflows 1/scale,
+#: 1e308 turns every depth into inf).
+_DEPTH_SCALE_RANGE = (1e-6, 1.0)
+_INT64 = (-(1 << 63), (1 << 63) - 1)
+
+
+def _number(where: str, key: str, value: Any, null: bool = False) -> float | None:
+    """A finite JSON number (not bool; ``None`` where ``null``), else a DatasetError."""
+    if value is None and null:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        kind = "number or null" if null else "number"
+        raise _fail(where, f"key {key!r} must be a {kind}, got {value!r}")
+    try:
+        x = float(value)
+    except OverflowError:
+        x = math.inf
+    if not math.isfinite(x):
+        raise _fail(where, f"key {key!r} must be finite, got {value!r}")
+    return x
+
+
+def _tir_from_dict(where: str, tir: Any) -> TirEncoding:
+    _check_keys(f"{where}: 'tir'", tir, _TIR_KEYS)
+    bits = tir.get("bit_depth", 16)
+    if isinstance(bits, bool) or not isinstance(bits, int):
+        raise _fail(where, f"key 'tir.bit_depth' must be 8 or 16, got {bits!r}")
+    kind = tir.get("kind", "raw")
+    if not isinstance(kind, str):
+        raise _fail(where, f"key 'tir.kind' must be 'raw' or 'agc', got {kind!r}")
+    gain = _number(where, "tir.counts_to_c_gain", tir.get("counts_to_c_gain"), null=True)
+    offset = _number(where, "tir.counts_to_c_offset", tir.get("counts_to_c_offset"), null=True)
+    return TirEncoding(bits, kind, gain, offset)
+
+
+def _camera_from_dict(where: str, cam: Any) -> PinholeCamera:
+    _check_keys(f"{where}: 'camera'", cam, _CAMERA_KEYS)
+    missing = [k for k in _CAMERA_KEYS[:-1] if k not in cam]
+    if missing:
+        raise _fail(where, f"'camera' lacks {', '.join(missing)}")
+    values = {k: _number(where, f"camera.{k}", cam[k]) for k in ("fx", "fy", "cx", "cy")}
+    for k in ("width", "height"):
+        if isinstance(cam[k], bool) or not isinstance(cam[k], int):
+            raise _fail(where, f"key 'camera.{k}' must be an integer, got {cam[k]!r}")
+    dist = cam.get("dist", [])
+    if not isinstance(dist, list) or len(dist) > 5:
+        raise _fail(where, f"key 'camera.dist' must be a list of at most 5 numbers, got {dist!r}")
+    coeffs = tuple(_number(where, "camera.dist", v) or 0.0 for v in dist)
+    return PinholeCamera(
+        values["fx"] or 0.0,
+        values["fy"] or 0.0,
+        values["cx"] or 0.0,
+        values["cy"] or 0.0,
+        cam["width"],
+        cam["height"],
+        coeffs,
+    )
+
+
 def meta_from_dict(d: Mapping[str, Any], where: str = META_FILE) -> SequenceMeta:
     """Inverse of :func:`meta_to_dict`; ``where`` prefixes error messages (usually the file)."""
     fields = {k: v for k, v in d.items() if k not in ("modalities", "per_frame")}
@@ -161,11 +224,28 @@ def meta_from_dict(d: Mapping[str, Any], where: str = META_FILE) -> SequenceMeta
     t_ns = fields.get("t_ns", [])
     if not all(isinstance(t, int) and not isinstance(t, bool) for t in t_ns):
         raise _fail(where, "key 't_ns' must be a list of integer nanoseconds")
+    if t_ns and not (_INT64[0] <= min(t_ns) and max(t_ns) <= _INT64[1]):
+        raise _fail(where, "key 't_ns' holds a value outside the int64 range of nanoseconds")
+    steps = np.diff(np.asarray(t_ns, dtype=np.int64)) if len(t_ns) > 1 else np.zeros(0)
+    if (steps <= 0).any():
+        i = int(np.flatnonzero(steps <= 0)[0])
+        raise _fail(
+            where,
+            f"key 't_ns' must increase strictly: frame {i + 1} ({t_ns[i + 1]}) is not after "
+            f"frame {i} ({t_ns[i]})",
+        )
     if not all(isinstance(t, str) for t in fields.get("tags", ())):
         raise _fail(where, "key 'tags' must be a list of strings")
-    scale = fields.get("depth_scale_m", 0.001)
-    if not (math.isfinite(scale) and scale > 0):
-        raise _fail(where, f"key 'depth_scale_m' must be a positive number, got {scale}")
+    fps = _number(where, "fps", fields.get("fps", 25.0)) or 0.0
+    if fps <= 0:
+        raise _fail(where, f"key 'fps' must be > 0, got {fields['fps']!r}")
+    scale = _number(where, "depth_scale_m", fields.get("depth_scale_m", 0.001)) or 0.0
+    if not _DEPTH_SCALE_RANGE[0] <= scale <= _DEPTH_SCALE_RANGE[1]:
+        raise _fail(
+            where,
+            f"key 'depth_scale_m' must be a positive number of metres per unit in "
+            f"[{_DEPTH_SCALE_RANGE[0]}, {_DEPTH_SCALE_RANGE[1]}], got {fields['depth_scale_m']!r}",
+        )
 
     kwargs: dict[str, Any] = {
         "name": fields["name"],
@@ -176,25 +256,20 @@ def meta_from_dict(d: Mapping[str, Any], where: str = META_FILE) -> SequenceMeta
         "t_ns": tuple(t_ns),
         "tags": tuple(fields.get("tags", ())),
     }
-    for key in ("fps", "depth_scale_m"):
-        if key in fields:
-            kwargs[key] = float(fields[key])
+    if "fps" in fields:
+        kwargs["fps"] = fps
+    if "depth_scale_m" in fields:
+        kwargs["depth_scale_m"] = scale
     for key in ("depth_kind", "attributes", "provenance", "extra"):
         if key in fields:
             kwargs[key] = fields[key]
     try:
         if "tir" in fields:
             tir = fields["tir"]
-            if tir is not None:
-                _check_keys(f"{where}: 'tir'", tir, _TIR_KEYS)
-            kwargs["tir"] = None if tir is None else TirEncoding(**tir)
+            kwargs["tir"] = None if tir is None else _tir_from_dict(where, tir)
         cam = fields.get("camera")
         if cam is not None:
-            _check_keys(f"{where}: 'camera'", cam, _CAMERA_KEYS)
-            missing = [k for k in _CAMERA_KEYS[:-1] if k not in cam]
-            if missing:
-                raise _fail(where, f"'camera' lacks {', '.join(missing)}")
-            kwargs["camera"] = PinholeCamera.from_dict(cam)
+            kwargs["camera"] = _camera_from_dict(where, cam)
         T = fields.get("T_cam_lidar")
         if T is not None:
             _check_keys(f"{where}: 'T_cam_lidar'", T, ("R", "t"))
@@ -216,18 +291,7 @@ def read_meta(path: str | Path) -> MetaFile:
             mistyped key, or values the core types reject; the message names the file.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise DatasetError(f"{path}: file not found") from None
-    except UnicodeDecodeError as exc:
-        raise DatasetError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    try:
-        d = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise DatasetError(
-            f"{path}: invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}"
-        ) from None
+    d = load_json_bounded(path, MAX_JSON_BYTES, MAX_NESTING)
     if not isinstance(d, dict):
         raise DatasetError(f"{path}: top level must be a JSON object, got {type(d).__name__}")
     where = str(path)
@@ -237,7 +301,7 @@ def read_meta(path: str | Path) -> MetaFile:
     mods = d["modalities"]
     if (
         not isinstance(mods, list)
-        or any(m not in MODALITIES for m in mods)
+        or not all(isinstance(m, str) and m in MODALITIES for m in mods)
         or len(set(mods)) != len(mods)
     ):
         raise _fail(
@@ -247,10 +311,24 @@ def read_meta(path: str | Path) -> MetaFile:
     pf_file: str | None = None
     pf_keys: tuple[str, ...] = ()
     if pf is not None:
+        if not isinstance(pf, dict):
+            raise _fail(where, f"'per_frame' must be an object or null, got {pf!r}")
         _check_keys(f"{where}: 'per_frame'", pf, ("file", "arrays"))
         if not isinstance(pf.get("file"), str) or not isinstance(pf.get("arrays"), list):
             raise _fail(where, "'per_frame' needs 'file' (string) and 'arrays' (list of names)")
-        pf_file, pf_keys = pf["file"], tuple(str(k) for k in pf["arrays"])
+        pf_file = pf["file"]
+        # The per-frame file lives in the sequence folder: a bare .npz name, never a path.
+        if (
+            "/" in pf_file
+            or "\\" in pf_file
+            or pf_file.startswith(".")
+            or not pf_file.endswith(".npz")
+            or len(pf_file) > 255
+        ):
+            raise _fail(where, f"'per_frame.file' must be a plain .npz file name, got {pf_file!r}")
+        if not all(isinstance(k, str) and _ARRAY_NAME_RE.match(k) for k in pf["arrays"]):
+            raise _fail(where, "'per_frame.arrays' must be a list of identifier names")
+        pf_keys = tuple(pf["arrays"])
     modalities = tuple(m for m in MODALITIES if m in mods)
     return MetaFile(meta, modalities, pf_file, pf_keys)
 
@@ -281,5 +359,4 @@ def write_meta(
         text = text.replace('\n  "tir": ', f'\n  "t_ns": {t_ns},\n  "tir": ', 1)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{path}: meta of {meta.name!r} is not writable as JSON: {exc}") from None
-    path.write_text(text + "\n", encoding="utf-8")
-    return path
+    return atomic_write_text(path, text + "\n")

@@ -17,12 +17,14 @@ complete (the runner relies on this to skip finished sequences).
 from __future__ import annotations
 
 import math
-import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from tirdtrack.core.atomic import atomic_write_text
+from tirdtrack.core.sequence import sequence_name_fault
 
 from . import DatasetError
 from .sequence_folder import read_text_lines
@@ -71,8 +73,16 @@ class SequenceResult:
 
 
 def result_paths(results_dir: str | Path, seq_name: str) -> dict[str, Path]:
-    """Paths of the four files of ``seq_name`` (keys ``boxes, confidence, time, range``)."""
+    """Paths of the four files of ``seq_name`` (keys ``boxes, confidence, time, range``).
+
+    Raises:
+        DatasetError: ``seq_name`` is no single path component (``../x``, ``a/b``, too long), so
+            the files could land outside ``results_dir``.
+    """
     d = Path(results_dir)
+    fault = sequence_name_fault(seq_name)
+    if fault is not None:
+        raise DatasetError(d, f"cannot hold results: {fault}")
     return {k: d / f"{seq_name}{s}" for k, s in _SUFFIX.items()}
 
 
@@ -82,9 +92,7 @@ def _fmt(v: float) -> str:
 
 
 def _atomic_write(path: Path, lines: list[str]) -> None:
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text("".join(line + "\n" for line in lines), encoding="ascii")
-    os.replace(tmp, path)
+    atomic_write_text(path, "".join(line + "\n" for line in lines), encoding="ascii")
 
 
 def _check_column(name: str, v: np.ndarray | None, n: int, seq_name: str) -> np.ndarray | None:

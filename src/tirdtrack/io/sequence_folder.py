@@ -27,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tirdtrack.core.atomic import atomic_write, atomic_write_text
+from tirdtrack.core.errors import read_text_bounded
 from tirdtrack.core.sequence import MODALITIES, Sequence, SequenceMeta
 
 from . import DatasetError
@@ -55,6 +57,8 @@ _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _NPZ_RESERVED = ("file", "args", "allow_pickle")
 #: the largest value a uint16 depth PNG holds; 0 is reserved for "no return".
 _DEPTH_MAX_RAW = 65535
+#: largest text file (ground truth, results, list.txt): a million lines of boxes fit 5 times.
+MAX_TEXT_BYTES = 256 << 20
 
 
 def frame_name(index: int) -> str:
@@ -83,8 +87,7 @@ def write_groundtruth(path: str | Path, gt_xywh: np.ndarray) -> Path:
         "nan,nan,nan,nan" if np.isnan(row[0]) else ",".join(_format_value(float(v)) for v in row)
         for row in gt
     ]
-    path.write_text("".join(line + "\n" for line in lines), encoding="ascii")
-    return path
+    return atomic_write_text(path, "".join(line + "\n" for line in lines), encoding="ascii")
 
 
 def _validate_boxes(gt: np.ndarray, where: str, first_line: int) -> None:
@@ -113,14 +116,10 @@ def read_text_lines(path: Path) -> list[str]:
     """Lines of a UTF-8 text file (BOM dropped, trailing blank lines removed).
 
     Raises:
-        DatasetError: the file is missing or not text; the message names it.
+        DatasetError: the file is missing, a folder or a symlink loop, over
+            :data:`MAX_TEXT_BYTES`, or not UTF-8 text; the message names it.
     """
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise DatasetError(f"{path}: file not found") from None
-    except UnicodeDecodeError as exc:
-        raise DatasetError(f"{path}: not a text file ({exc.reason} at byte {exc.start})") from None
+    text = read_text_bounded(path, MAX_TEXT_BYTES)
     lines = text.splitlines()
     while lines and not lines[-1].strip():
         lines.pop()
@@ -306,8 +305,7 @@ def write_sequence(
         if count != n:
             raise ValueError(f"write_sequence {meta.name}: {count} {m} frames given for {n} frames")
     if arrays:
-        with open(out / PER_FRAME_FILE, "wb") as f:
-            np.savez(f, **arrays)  # type: ignore[arg-type]
+        atomic_write(out / PER_FRAME_FILE, lambda f: np.savez(f, **arrays))  # type: ignore[arg-type]
     # meta.json last: a folder without it is recognisably an unfinished write.
     write_meta(out / META_FILE, meta, modalities, tuple(arrays))
     return out

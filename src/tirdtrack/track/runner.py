@@ -23,8 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
+from tirdtrack.core.errors import DatasetError
 from tirdtrack.core.sequence import Sequence as TrackSequence
-from tirdtrack.io.results import SequenceResult, has_results, write_results
+from tirdtrack.io.results import SequenceResult, has_results, result_paths, write_results
 
 from .base import Tracker
 from .registry import TrackerSpec, build_tracker
@@ -105,11 +106,26 @@ def _worker_init(spec: TrackerSpec, threads: int) -> None:
     _WORKER_TRACKER = build_tracker(spec)
 
 
+def _check_inside(out: Path, seq_name: str) -> None:
+    """Refuse a sequence whose result files would not land directly inside ``out``.
+
+    ``result_paths`` already refuses names that are not one path component; this also resolves
+    symlinks, so a planted ``<out>/<name>.txt -> /elsewhere`` link is not written through.
+    """
+    root = out.resolve()
+    for p in result_paths(out, seq_name).values():
+        if p.is_symlink() or p.resolve().parent != root:
+            raise DatasetError(
+                p, f"result file of sequence {seq_name!r} would be written outside {out}"
+            )
+
+
 def _worker_run(seq_path: str, out_dir: str) -> tuple[str, int, float]:
     from tirdtrack.io.dataset import open_sequence
 
     assert _WORKER_TRACKER is not None
     seq = open_sequence(seq_path)
+    _check_inside(Path(out_dir), seq.name)
     res = track_sequence(_WORKER_TRACKER, seq)
     write_results(out_dir, seq.name, res)
     return seq.name, len(seq), _seconds(res)
@@ -140,6 +156,7 @@ def run_dataset(
     summary = RunSummary()
     todo = []
     for seq in sequences:
+        _check_inside(out, seq.name)
         if not overwrite and has_results(out, seq.name, len(seq)):
             summary.skipped.append(seq.name)
         else:
