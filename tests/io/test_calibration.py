@@ -116,3 +116,38 @@ def test_kitti_missing_key(tmp_path: Path) -> None:
     p.write_text("P2: " + " ".join(["1"] * 12) + "\nTr_velo_to_cam: " + " ".join(["0"] * 12) + "\n")
     with pytest.raises(ValueError, match="R0_rect"):
         read_kitti_calib(p, 100, 100)
+
+
+@pytest.mark.parametrize(
+    ("camera", "message"),
+    [
+        ({"width": "256"}, r"camera\.width must be an integer \(pixels\), got '256'"),
+        ({"width": 256.5}, r"camera\.width must be an integer \(pixels\), got 256\.5"),
+        ({"width": 100000, "height": 100000}, r"image size 100000x100000 outside the limits"),
+        ({"fx": 274.5}, r"give K or fx, fy, cx, cy, not both \(also \['fx'\]\)"),
+    ],
+)
+def test_invalid_camera_values_name_the_file(tmp_path: Path, camera: dict, message: str) -> None:
+    p = save_calibration(tmp_path / "c.yaml", _calib())
+    d = yaml.safe_load(p.read_text())
+    d["camera"].update(camera)
+    p.write_text(yaml.safe_dump(d))
+    with pytest.raises(ValueError, match=rf"c\.yaml: (camera: )?{message}"):
+        load_calibration(p)
+
+
+def test_deep_yaml_bad_utf8_and_infinite_offset_name_the_file(tmp_path: Path) -> None:
+    p = tmp_path / "c.yaml"
+    p.write_text("camera: " + "[" * 5000 + "]" * 5000)
+    with pytest.raises(ValueError, match=r"c\.yaml: YAML nested deeper than 32 levels"):
+        load_calibration(p)
+    p.write_text("camera: " + "[" * 40 + "]" * 40)
+    with pytest.raises(ValueError, match=r"c\.yaml: nested deeper than 32 levels"):
+        load_calibration(p)
+    p.write_bytes(b"camera: {width: \xff}")
+    with pytest.raises(ValueError, match=r"c\.yaml: calibration file is not UTF-8 text"):
+        load_calibration(p)
+    save_calibration(p, _calib())
+    p.write_text(p.read_text().replace("clock_offset_ns: 12345", "clock_offset_ns: .inf"))
+    with pytest.raises(ValueError, match=r"c\.yaml: clock_offset_ns must be an integer"):
+        load_calibration(p)

@@ -69,3 +69,32 @@ def test_pcd_round_trip_with_ring_and_time(tmp_path: Path, encoding: str) -> Non
 def test_unknown_extension(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="unknown point-cloud extension"):
         read_pointcloud(tmp_path / "x.las")
+
+
+def test_npy_faults_are_clean_errors_naming_the_file(tmp_path: Path) -> None:
+    import io as _io
+
+    from tirdtrack.io import DatasetError
+
+    p = tmp_path / "c.npy"
+    p.write_bytes(b"")
+    with pytest.raises(DatasetError, match=r"c\.npy: empty file"):
+        read_npy(p)
+    buf = _io.BytesIO()
+    np.save(buf, np.zeros((4, 3), np.float32))
+    good = buf.getvalue()
+    p.write_bytes(good.replace(b"(4, 3)", b"(9999999999, 3)"))  # header lies about the shape
+    with pytest.raises(DatasetError, match=r"c\.npy: header claims shape \(9999999999, 3\)"):
+        read_npy(p)
+    p.write_bytes(good[:6] + bytes([good[6] ^ 0xFF]) + good[7:])  # flipped version byte
+    with pytest.raises(DatasetError, match=r"c\.npy: not a valid \.npy array header"):
+        read_npy(p)
+    np.save(p, np.array([["a", "b", "c"]]))
+    with pytest.raises(DatasetError, match=r"c\.npy: array has dtype <U1"):
+        read_npy(p)
+    np.save(p, np.ones((2, 3), np.complex64))
+    with pytest.raises(DatasetError, match=r"c\.npy: array has dtype complex64"):
+        read_npy(p)
+    np.save(p, np.array([1, "x"], dtype=object), allow_pickle=True)
+    with pytest.raises(DatasetError, match=r"c\.npy: array holds Python objects"):
+        read_npy(p)

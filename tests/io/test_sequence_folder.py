@@ -295,3 +295,84 @@ def test_groundtruth_round_trip_property(tmp_path_factory: pytest.TempPathFactor
     gt = np.array([r if r is not None else (np.nan,) * 4 for r in rows], dtype=np.float64)
     p = write_groundtruth(tmp_path_factory.mktemp("gt") / "groundtruth.txt", gt)
     np.testing.assert_array_equal(read_groundtruth(p, n_frames=len(rows)), gt)
+
+
+def test_per_frame_npz_faults_are_clean_errors(tiny_sequence: Make) -> None:
+    import zipfile
+
+    p = tiny_sequence()
+    npz = p / "per_frame.npz"
+    good = npz.read_bytes()
+    meta = json.loads((p / "meta.json").read_text())
+    keys = meta["per_frame"]["arrays"]
+    npz.write_bytes(good[: len(good) // 2])  # truncated: the central directory is gone
+    with pytest.raises(DatasetError, match=r"per_frame\.npz: not a readable \.npz"):
+        read_sequence(p)
+    npz.write_bytes(b"PK\x05\x06" + b"\x00" * 18)  # a valid, empty zip
+    with pytest.raises(DatasetError, match=r"per_frame\.npz: holds arrays \[\], meta\.json"):
+        read_sequence(p)
+    for bad in (
+        np.array(["a"] * N),
+        np.ones(N, np.complex64),
+        np.array([np.datetime64("2020-01-01")] * N),
+        np.zeros(N, dtype=[("a", "<f4"), ("b", "<i2")]),
+    ):
+        np.savez(npz, **{k: (bad if k == keys[0] else np.zeros(N)) for k in keys})
+        with pytest.raises(DatasetError, match=rf"per_frame\.npz: array '{keys[0]}\.npy': array"):
+            read_sequence(p)
+    # a header that claims a huge shape: refused before allocation
+    np.savez(npz, **{k: np.zeros(N) for k in keys})
+    with zipfile.ZipFile(npz) as z:
+        members = {n: z.read(n) for n in z.namelist()}
+    first = f"{keys[0]}.npy"
+    members[first] = members[first].replace(b"(5,)", b"(99999999999,)")
+    with zipfile.ZipFile(npz, "w") as z:
+        for n, b in members.items():
+            z.writestr(n, b)
+    with pytest.raises(DatasetError, match=r"header claims shape \(99999999999,\)"):
+        read_sequence(p)
+
+
+def test_per_frame_file_is_confined_to_the_folder(tiny_sequence: Make) -> None:
+    p = tiny_sequence()
+    meta = json.loads((p / "meta.json").read_text())
+    meta["per_frame"]["file"] = "../per_frame.npz"
+    (p / "meta.json").write_text(json.dumps(meta))
+    with pytest.raises(DatasetError, match=r"'per_frame\.file' must be a plain \.npz file name"):
+        read_sequence(p)
+
+
+def test_png_header_claiming_a_huge_image_is_refused_before_decoding(tmp_path: Path) -> None:
+    import struct
+    import zlib
+
+    from tirdtrack.io.images import read_image
+
+    ihdr = struct.pack(">IIBBBBB", 65535, 65535, 16, 0, 0, 0, 0)
+    chunk = b"IHDR" + ihdr
+    png = (
+        b"\x89PNG\r\n\x1a\n"
+        + struct.pack(">I", len(ihdr))
+        + chunk
+        + struct.pack(">I", zlib.crc32(chunk))
+        + b"\x00\x00\x00\x00IEND\xaeB`\x82"
+    )
+    (tmp_path / "big.png").write_bytes(png)
+    with pytest.raises(DatasetError, match=r"big\.png: header claims image size 65535x65535"):
+        read_image(tmp_path / "big.png")
+    (tmp_path / "dir.png").mkdir()
+    with pytest.raises(DatasetError, match=r"dir\.png: file is not a regular file"):
+        read_image(tmp_path / "dir.png")
+
+
+def test_groundtruth_that_is_a_folder_or_a_symlink_loop(tiny_sequence: Make) -> None:
+    p = tiny_sequence()
+    gt = p / "groundtruth.txt"
+    gt.unlink()
+    gt.mkdir()
+    with pytest.raises(DatasetError, match=r"groundtruth\.txt: file is not a regular file"):
+        read_sequence(p)
+    gt.rmdir()
+    gt.symlink_to(gt)
+    with pytest.raises(DatasetError, match=r"groundtruth\.txt: cannot open file: Too many levels"):
+        read_sequence(p)

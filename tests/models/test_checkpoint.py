@@ -94,3 +94,51 @@ def test_safetensors_export_and_back(tmp_path: Path) -> None:
     cut.write_bytes(path.read_bytes()[:100])
     with pytest.raises(ValueError, match=r"cut\.safetensors"):
         load_safetensors(cut)
+
+
+def test_missing_keys_nan_weights_and_flipped_bits_are_refused(tmp_path: Path) -> None:
+    cfg = tiny_config("tird_fast")
+    net = build_model(cfg)
+    path = save_checkpoint(tmp_path / "ok.pth", net, cfg)
+    raw = torch.load(path, weights_only=True)
+    for key in ("model_config", "model_state"):
+        broken = {k: v for k, v in raw.items() if k != key}
+        torch.save(broken, tmp_path / "no.pth")
+        with pytest.raises(ValueError, match=rf"no\.pth: checkpoint lacks '{key}'"):
+            load_checkpoint(tmp_path / "no.pth")
+    name = next(k for k, v in raw["model_state"].items() if v.is_floating_point())
+    nan = dict(raw, model_state=dict(raw["model_state"]))
+    nan["model_state"][name] = nan["model_state"][name].clone().fill_(float("nan"))
+    torch.save(nan, tmp_path / "nan.pth")
+    with pytest.raises(ValueError, match=rf"nan\.pth: tensor '{name}' holds \d+ NaN/inf"):
+        load_checkpoint(tmp_path / "nan.pth")
+    # a flipped sign (still finite) is caught by the checksum recorded at save
+    flip = dict(raw, model_state=dict(raw["model_state"]))
+    flip["model_state"][name] = -flip["model_state"][name]
+    torch.save(flip, tmp_path / "flip.pth")
+    with pytest.raises(ValueError, match=r"flip\.pth: tensor data does not match the checksum"):
+        load_checkpoint(tmp_path / "flip.pth")
+    bad_cfg = dict(raw, model_config={"modalities": 5})
+    torch.save(bad_cfg, tmp_path / "cfg.pth")
+    with pytest.raises(ValueError, match=r"cfg\.pth: model_config"):
+        load_checkpoint(tmp_path / "cfg.pth")
+
+
+def test_safetensors_sidecar_faults_name_the_file(tmp_path: Path) -> None:
+    cfg = tiny_config("tird_fast")
+    path = export_safetensors(tmp_path / "m.safetensors", build_model(cfg), cfg)
+    side = path.with_suffix(".json")
+    meta = json.loads(side.read_text())
+    assert len(meta["state_sha256"]) == 64
+    side.write_text("[" * 5000 + "]" * 5000)
+    with pytest.raises(ValueError, match=r"m\.json: JSON nested deeper than 32"):
+        load_safetensors(path)
+    side.write_bytes(b'{"model_config": "\xff"}')
+    with pytest.raises(ValueError, match=r"m\.json: file is not UTF-8 text"):
+        load_safetensors(path)
+    side.write_text(json.dumps({"format": "tirdtrack-checkpoint"}))
+    with pytest.raises(ValueError, match=r"m\.json: lacks 'model_config'"):
+        load_safetensors(path)
+    side.write_text(json.dumps(dict(meta, state_sha256="0" * 64)))
+    with pytest.raises(ValueError, match=r"m\.safetensors: tensor data does not match"):
+        load_safetensors(path)

@@ -10,6 +10,7 @@ the rules that produced it. The defaults follow the toolkit each metric is usual
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
@@ -162,8 +163,14 @@ def protocol_with_overrides(base: Protocol, items: list[str]) -> Protocol:
                 value: object = low in ("true", "1", "yes")
             elif isinstance(current, int):
                 value = int(raw)
+            elif isinstance(current, float):
+                value = float(raw)
+                if not math.isfinite(value):
+                    raise ValueError(raw)
             elif isinstance(current, tuple):
                 value = tuple(float(v) for v in raw.split(",") if v.strip())
+                if not value or not all(math.isfinite(v) for v in value):
+                    raise ValueError(raw)
             else:
                 value = raw.strip()
         except ValueError:

@@ -27,7 +27,9 @@ from typing import Any
 import numpy as np
 import yaml
 
+from tirdtrack.core.atomic import atomic_write_text
 from tirdtrack.core.camera import PinholeCamera
+from tirdtrack.core.errors import MAX_NESTING, DatasetError, check_nesting, read_text_bounded
 from tirdtrack.core.transforms import RigidTransform, validate_rotation
 
 __all__ = [
@@ -89,6 +91,12 @@ def calibration_from_dict(d: Any, source: str = "calibration") -> Calibration:
     for key in ("width", "height"):
         if key not in cam:
             raise ValueError(f"{source}: camera: missing '{key}'")
+        v = cam[key]
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise ValueError(f"{source}: camera.{key} must be an integer (pixels), got {v!r}")
+    both = sorted(k for k in ("fx", "fy", "cx", "cy") if k in cam)
+    if "K" in cam and both:
+        raise ValueError(f"{source}: camera: give K or fx, fy, cx, cy, not both (also {both})")
     if "K" in cam:
         K = _matrix(cam["K"], (3, 3), f"{source}: camera.K")
         if not np.allclose(K[2], [0, 0, 1]) or K[1, 0] != 0 or K[0, 1] != 0:
@@ -103,19 +111,21 @@ def calibration_from_dict(d: Any, source: str = "calibration") -> Calibration:
             raise ValueError(
                 f"{source}: camera: give K or all of fx, fy, cx, cy (missing {missing})"
             )
-        fx, fy, cx, cy = (float(cam[k]) for k in ("fx", "fy", "cx", "cy"))
+        fx, fy, cx, cy = (
+            float(_matrix(cam[k], (), f"{source}: camera.{k}")) for k in ("fx", "fy", "cx", "cy")
+        )
     dist = tuple(np.ravel(_matrix(cam.get("dist", [0.0] * 5), (5,), f"{source}: camera.dist")))
     try:
-        camera = PinholeCamera(fx, fy, cx, cy, int(cam["width"]), int(cam["height"]), dist)
+        camera = PinholeCamera(fx, fy, cx, cy, cam["width"], cam["height"], dist)
     except ValueError as exc:
         raise ValueError(f"{source}: {exc}") from exc
     ext = d["T_cam_lidar"]
     if not isinstance(ext, dict):
         raise ValueError(f"{source}: 'T_cam_lidar' must be a mapping with R and t, or matrix")
     if "matrix" in ext:
-        M = np.asarray(ext["matrix"], dtype=np.float64)
-        if M.shape not in ((4, 4), (3, 4)):
-            raise ValueError(f"{source}: T_cam_lidar.matrix: expected 4x4 or 3x4, got {M.shape}")
+        rows = ext["matrix"]
+        n_rows = len(rows) if isinstance(rows, list) else 0
+        M = _matrix(rows, (4 if n_rows == 4 else 3, 4), f"{source}: T_cam_lidar.matrix")
         R, t = M[:3, :3], M[:3, 3]
         if M.shape == (4, 4) and not np.allclose(M[3], [0, 0, 0, 1]):
             raise ValueError(f"{source}: T_cam_lidar.matrix: last row must be [0, 0, 0, 1]")
@@ -133,11 +143,29 @@ def calibration_from_dict(d: Any, source: str = "calibration") -> Calibration:
     U, _, Vt = np.linalg.svd(R)
     T = RigidTransform(U @ Vt, t)
     offset = d.get("clock_offset_ns", 0)
-    if isinstance(offset, bool) or not isinstance(offset, int | float) or offset != int(offset):
+    if (
+        isinstance(offset, bool)
+        or not isinstance(offset, int | float)
+        or not np.isfinite(offset)
+        or offset != int(offset)
+        or abs(offset) >= 1 << 63
+    ):
         raise ValueError(
             f"{source}: clock_offset_ns must be an integer (nanoseconds), got {offset!r}"
         )
     return Calibration(camera, T, int(offset))
+
+
+def load_yaml_text(text: str, where: str) -> Any:
+    """``yaml.safe_load`` within the nesting limit; faults (with line) name ``where``."""
+    try:
+        d = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise DatasetError(where, f"not valid YAML: {exc}") from None
+    except RecursionError:
+        raise DatasetError(where, f"YAML nested deeper than {MAX_NESTING} levels") from None
+    check_nesting(d, where)
+    return d
 
 
 def calibration_to_dict(calib: Calibration) -> dict[str, Any]:
@@ -159,13 +187,18 @@ def save_calibration(path: str | Path, calib: Calibration) -> Path:
     """Write the YAML file; :func:`load_calibration` reads it back exactly."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(yaml.safe_dump(calibration_to_dict(calib), sort_keys=False))
-    return path
+    return atomic_write_text(path, yaml.safe_dump(calibration_to_dict(calib), sort_keys=False))
 
 
-def _parse_kitti(path: Path) -> dict[str, np.ndarray]:
+#: largest calibration file read (real ones are under 2 KiB).
+MAX_CALIBRATION_BYTES = 1 << 20
+
+
+def _parse_kitti(path: Path, text: str | None = None) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {}
-    for lineno, line in enumerate(path.read_text().splitlines(), 1):
+    if text is None:
+        text = read_text_bounded(path, MAX_CALIBRATION_BYTES, "calibration file")
+    for lineno, line in enumerate(text.splitlines(), 1):
         if not line.strip():
             continue
         if ":" not in line:
@@ -201,7 +234,12 @@ def read_kitti_calib(path: str | Path, width: int, height: int, camera: str = "P
     K = P[:, :3]
     if abs(K[1, 0]) > 1e-9 or abs(K[2, 0]) > 1e-9 or abs(K[2, 1]) > 1e-9:
         raise ValueError(f"{path}: {camera} left 3x3 is not upper-triangular intrinsics")
-    t_rect = np.linalg.solve(K, P[:, 3])
+    if not np.all(np.isfinite(P)):
+        raise ValueError(f"{path}: {camera} holds NaN or infinite values")
+    try:
+        t_rect = np.linalg.solve(K, P[:, 3])
+    except np.linalg.LinAlgError:
+        raise ValueError(f"{path}: {camera} intrinsics are singular") from None
     R0 = vals["R0_rect"].reshape(3, 3)
     Tr = vals["Tr_velo_to_cam"].reshape(3, 4)
     try:
@@ -225,17 +263,14 @@ def load_calibration(path: str | Path, image_size: tuple[int, int] | None = None
     ``image_size`` ``(width, height)`` is required for KITTI files (they do not state it).
     """
     path = Path(path)
-    if not path.is_file():
+    if not path.exists() and not path.is_symlink():
         raise FileNotFoundError(f"calibration file not found: {path}")
-    text = path.read_text()
+    text = read_text_bounded(path, MAX_CALIBRATION_BYTES, "calibration file")
     if "Tr_velo_to_cam" in text:
         if image_size is None:
             raise ValueError(f"{path}: KITTI calibration: give the image size (width, height)")
         return read_kitti_calib(path, image_size[0], image_size[1])
-    try:
-        d = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{path}: not valid YAML: {exc}") from exc
+    d = load_yaml_text(text, str(path))
     calib = calibration_from_dict(d, str(path))
     log.debug("loaded calibration %s: %s", path, calib.camera)
     return calib

@@ -15,6 +15,8 @@ import cv2
 import numpy as np
 
 from tirdtrack.core.atomic import atomic_write_bytes
+from tirdtrack.core.camera import image_size_fault
+from tirdtrack.core.errors import read_bytes_bounded
 
 from . import DatasetError
 
@@ -37,13 +39,13 @@ _MODES = {
 }
 
 
+#: largest image file read (a raw 16-bit 16384x4096 TIFF is 128 MiB).
+MAX_IMAGE_FILE_BYTES = 256 << 20
+
+
 def _read_bytes(path: Path) -> np.ndarray:
-    try:
-        return np.fromfile(path, dtype=np.uint8)
-    except FileNotFoundError:
-        raise DatasetError(f"{path}: file not found") from None
-    except OSError as exc:
-        raise DatasetError(f"{path}: cannot read ({exc})") from None
+    data = read_bytes_bounded(path, MAX_IMAGE_FILE_BYTES)
+    return np.frombuffer(data, dtype=np.uint8)
 
 
 def _check_complete(path: Path, buf: np.ndarray) -> None:
@@ -57,6 +59,37 @@ def _check_complete(path: Path, buf: np.ndarray) -> None:
             )
     elif head.startswith(_JPEG_SOI) and _JPEG_EOI not in buf[-_JPEG_TAIL:].tobytes():
         raise DatasetError(f"{path}: truncated JPEG ({buf.size} bytes, no end-of-image marker)")
+
+
+_JPEG_SOF = frozenset(range(0xC0, 0xD0)) - {0xC4, 0xC8, 0xCC}  # start-of-frame markers
+
+
+def _header_size(buf: np.ndarray) -> tuple[int, int] | None:
+    """``(width, height)`` the PNG IHDR or JPEG SOF header claims, or ``None`` if not found."""
+    head = buf[:24].tobytes()
+    if head.startswith(_PNG_SIGNATURE):
+        if len(head) < 24 or head[12:16] != b"IHDR":
+            return None
+        return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+    if head.startswith(_JPEG_SOI):
+        data = buf[: 1 << 20].tobytes()  # SOF comes after the tables, well inside 1 MiB
+        i = 2
+        while i + 9 <= len(data):
+            if data[i] != 0xFF:
+                return None
+            marker = data[i + 1]
+            if marker == 0xFF:  # fill byte
+                i += 1
+                continue
+            if marker in _JPEG_SOF:
+                h = int.from_bytes(data[i + 5 : i + 7], "big")
+                w = int.from_bytes(data[i + 7 : i + 9], "big")
+                return w, h
+            if marker in (0xD8, 0x01) or 0xD0 <= marker <= 0xD7:  # markers without length
+                i += 2
+                continue
+            i += 2 + int.from_bytes(data[i + 2 : i + 4], "big")
+    return None
 
 
 def read_image(path: str | Path, mode: str = "unchanged") -> np.ndarray:
@@ -83,7 +116,15 @@ def read_image(path: str | Path, mode: str = "unchanged") -> np.ndarray:
     if buf.size == 0:
         raise DatasetError(f"{path}: empty file")
     _check_complete(path, buf)
-    img = cv2.imdecode(buf, flag)
+    size = _header_size(buf)
+    # Checked before decoding: a 200-byte PNG may claim 65535x65535 (a 12 GiB allocation).
+    fault = None if size is None else image_size_fault(*size)
+    if fault is not None:
+        raise DatasetError(path, f"header claims {fault}")
+    try:
+        img = cv2.imdecode(buf, flag)
+    except cv2.error as exc:
+        raise DatasetError(path, f"not a decodable image ({exc.err or exc})") from None
     if img is None:
         raise DatasetError(f"{path}: not a decodable image")
     if img.ndim == 3:
@@ -95,8 +136,11 @@ def read_image(path: str | Path, mode: str = "unchanged") -> np.ndarray:
 def read_image_size(path: str | Path) -> tuple[int, int]:
     """``(width, height)`` of an image, from the PNG header when possible (no decode)."""
     path = Path(path)
-    with open(path, "rb") as f:
-        head = f.read(24)
+    try:
+        with open(path, "rb") as f:
+            head = f.read(24)
+    except OSError as exc:
+        raise DatasetError(path, f"cannot read: {exc.strerror or exc}") from None
     if head.startswith(_PNG_SIGNATURE) and len(head) == 24 and head[12:16] == b"IHDR":
         return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
     img = read_image(path)

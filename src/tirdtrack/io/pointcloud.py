@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .npyfile import read_npy_checked
+
 __all__ = [
     "PointCloud",
     "cloud_from_struct",
@@ -134,10 +136,8 @@ def read_npy(path: str | Path) -> PointCloud:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"point cloud not found: {path}")
-    try:
-        a = np.load(path, allow_pickle=False)
-    except ValueError as exc:
-        raise ValueError(f"{path}: cannot read .npy: {exc}") from exc
+    # Header checked against the file size before allocation; numeric data only, no pickles.
+    a = read_npy_checked(path, structured=True)
     if a.dtype.names:
         for f in ("x", "y", "z"):
             if f not in a.dtype.names:

@@ -34,6 +34,7 @@ from tirdtrack.core.sequence import MODALITIES, Sequence, SequenceMeta
 from . import DatasetError
 from .images import read_image, write_image
 from .meta import META_FILE, PER_FRAME_FILE, read_meta, write_meta
+from .npyfile import read_npz_checked
 
 __all__ = [
     "GROUNDTRUTH_FILE",
@@ -443,13 +444,10 @@ def _read_per_frame(
             )
         return {}
     p = root / file
-    try:
-        with np.load(p, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-    except FileNotFoundError:
-        raise DatasetError(f"{p}: file not found (meta.json 'per_frame' names it)") from None
-    except (OSError, ValueError, EOFError) as exc:
-        raise DatasetError(f"{p}: not a readable .npz ({exc})") from None
+    if not p.exists() and not p.is_symlink():
+        raise DatasetError(f"{p}: file not found (meta.json 'per_frame' names it)")
+    # Headers checked against the bytes before allocation; numeric dtypes only (docs).
+    arrays = read_npz_checked(p)
     if set(arrays) != set(keys):
         raise DatasetError(
             f"{p}: holds arrays {sorted(arrays)}, meta.json 'per_frame' declares {sorted(keys)}"

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import hashlib
 import json
 import os
 import pickle
@@ -33,6 +34,7 @@ from safetensors.torch import load_file, save_file
 
 from tirdtrack import __version__
 from tirdtrack.config.model import ModelConfig, model_config_from_dict, model_config_to_dict
+from tirdtrack.core.errors import load_json_bounded, one_line, parse_json_text
 
 from .build import build_model
 from .net import TrackerNet
@@ -45,11 +47,14 @@ __all__ = [
     "read_checkpoint",
     "safetensors_track_config",
     "save_checkpoint",
+    "state_sha256",
     "versions",
 ]
 
 CHECKPOINT_FORMAT = "tirdtrack-checkpoint"
 FORMAT_VERSION = 1
+#: largest JSON sidecar of a safetensors export (a config with track settings is ~3 KiB).
+MAX_SIDECAR_BYTES = 1 << 20
 
 
 def versions() -> dict[str, str]:
@@ -90,6 +95,20 @@ def _split_config(cfg: Any) -> tuple[ModelConfig, Any]:
     return model_cfg, cfg
 
 
+def state_sha256(state: Mapping[str, torch.Tensor]) -> str:
+    """SHA-256 over a state dict (names, dtypes, shapes and bytes, in name order).
+
+    Recorded at save/export and compared at load, so a flipped bit inside a tensor, which a
+    zip or safetensors reader cannot see, is caught instead of silently tracking garbage.
+    """
+    h = hashlib.sha256()
+    for name in sorted(state):
+        t = state[name].detach().cpu().contiguous()
+        h.update(f"{name}|{t.dtype}|{tuple(t.shape)}|".encode())
+        h.update(t.reshape(-1).view(torch.uint8).numpy().tobytes())
+    return h.hexdigest()
+
+
 def _atomic_write(path: Path, write: Any) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     # Same directory as the target, so os.replace is an atomic rename on one filesystem.
@@ -120,7 +139,8 @@ def save_checkpoint(
     payload = {
         "format": CHECKPOINT_FORMAT,
         "format_version": FORMAT_VERSION,
-        "model_state": {k: v.detach().cpu() for k, v in model.state_dict().items()},
+        "model_state": (state := {k: v.detach().cpu() for k, v in model.state_dict().items()}),
+        "state_sha256": state_sha256(state),
         "model_config": model_config_to_dict(model_cfg),
         "config": _plain(full) if full is not None else None,
         "versions": versions(),
@@ -142,21 +162,49 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
         raise FileNotFoundError(f"checkpoint not found: {path}")
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    except (RuntimeError, EOFError, ValueError, zipfile.BadZipFile, OSError) as exc:
-        raise ValueError(f"{path}: cannot read checkpoint (truncated or corrupt?): {exc}") from exc
     except pickle.UnpicklingError as exc:  # weights-only refusal of a pickled object
-        raise ValueError(f"{path}: not a weights-only checkpoint: {exc}") from exc
+        raise ValueError(f"{path}: not a weights-only checkpoint: {one_line(str(exc))}") from None
+    except (RuntimeError, EOFError, ValueError, zipfile.BadZipFile, OSError) as exc:
+        raise ValueError(
+            f"{path}: cannot read checkpoint (truncated or corrupt?): {one_line(str(exc))}"
+        ) from None
+    except Exception as exc:
+        raise ValueError(
+            f"{path}: cannot read checkpoint ({type(exc).__name__}: {one_line(str(exc))})"
+        ) from None
     if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(
             f"{path}: not a {CHECKPOINT_FORMAT} file (for official STARK files use "
             "load_official_stark)"
         )
-    if ckpt.get("format_version", 0) > FORMAT_VERSION:
+    version = ckpt.get("format_version", 0)
+    if not isinstance(version, int) or version > FORMAT_VERSION:
         raise ValueError(
-            f"{path}: checkpoint format_version {ckpt['format_version']} is newer "
-            f"than this tirdtrack reads ({FORMAT_VERSION})"
+            f"{path}: checkpoint format_version {version!r} is not one this tirdtrack reads "
+            f"(1..{FORMAT_VERSION})"
         )
+    _check_state(path, ckpt.get("model_state"), ckpt.get("state_sha256"))
+    if not isinstance(ckpt.get("model_config"), Mapping):
+        raise ValueError(f"{path}: checkpoint lacks 'model_config' (a mapping of the model config)")
     return ckpt
+
+
+def _check_state(path: Path, state: Any, digest: Any = None) -> None:
+    """A state dict of finite tensors, matching its recorded checksum where there is one."""
+    if not isinstance(state, Mapping) or not state:
+        raise ValueError(f"{path}: checkpoint lacks 'model_state' (a mapping of tensors)")
+    for k, v in state.items():
+        if not isinstance(v, torch.Tensor):
+            raise ValueError(f"{path}: model_state[{k!r}] is {type(v).__name__}, not a tensor")
+        # NaN/inf weights load silently and make the tracker output garbage: refuse at load.
+        if v.is_floating_point() and not bool(torch.isfinite(v).all()):
+            bad = int((~torch.isfinite(v)).sum())
+            raise ValueError(f"{path}: tensor {k!r} holds {bad} NaN/inf values")
+    if digest is not None and digest != state_sha256(state):
+        raise ValueError(
+            f"{path}: tensor data does not match the checksum recorded when it was written "
+            "(corrupted file)"
+        )
 
 
 def _load_state(path: Path, model: TrackerNet, state: Mapping[str, torch.Tensor]) -> None:
@@ -182,10 +230,19 @@ def load_checkpoint(path: str | Path) -> tuple[TrackerNet, ModelConfig]:
     """Rebuild the model from the checkpoint's config and load its weights (eval mode)."""
     path = Path(path)
     ckpt = read_checkpoint(path)
-    cfg = model_config_from_dict(ckpt["model_config"], where=f"{path}: model_config")
-    model = build_model(cfg)
+    cfg, model = _build(path, ckpt["model_config"])
     _load_state(path, model, ckpt["model_state"])
     return model.eval(), cfg
+
+
+def _build(path: Path, data: Any) -> tuple[ModelConfig, TrackerNet]:
+    """Config and model from a stored model config; any fault names the file."""
+    try:
+        cfg = model_config_from_dict(data, where=f"{path}: model_config")
+        return cfg, build_model(cfg)
+    except (TypeError, ValueError, KeyError, RuntimeError) as exc:
+        msg = one_line(str(exc))
+        raise ValueError(msg if str(path) in msg else f"{path}: model_config: {msg}") from None
 
 
 def export_safetensors(
@@ -202,16 +259,17 @@ def export_safetensors(
     returns.
     """
     path = Path(path)
+    # safetensors stores dense, unshared buffers only.
+    state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
     meta: dict[str, Any] = {
         "format": CHECKPOINT_FORMAT,
         "model_config": model_config_to_dict(cfg),
         "versions": versions(),
+        "state_sha256": state_sha256(state),
     }
     if track_config is not None:
         meta["track_config"] = dict(track_config)
     text = json.dumps(meta, indent=2, sort_keys=True)
-    # safetensors stores dense, unshared buffers only.
-    state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
         save_file(state, str(tmp), metadata={"tirdtrack": text})
@@ -227,14 +285,15 @@ def safetensors_track_config(path: str | Path) -> dict[str, Any] | None:
     path = Path(path)
     side = path.with_suffix(".json")
     try:
-        if side.is_file():
-            text = side.read_text()
+        if side.exists():
+            meta = load_json_bounded(side, MAX_SIDECAR_BYTES)
         else:
             with safe_open(str(path), framework="pt") as f:
                 text = (f.metadata() or {}).get("tirdtrack", "{}")
-        found = json.loads(text).get("track_config")
-    except (SafetensorError, OSError, ValueError) as exc:
-        raise ValueError(f"{path}: cannot read its tirdtrack metadata: {exc}") from exc
+            meta = parse_json_text(text, f"{path}: metadata")
+    except (SafetensorError, OSError) as exc:
+        raise ValueError(f"{path}: cannot read its tirdtrack metadata: {exc}") from None
+    found = meta.get("track_config") if isinstance(meta, Mapping) else None
     return dict(found) if isinstance(found, Mapping) else None
 
 
@@ -249,16 +308,21 @@ def load_safetensors(path: str | Path) -> tuple[TrackerNet, ModelConfig]:
             metadata = f.metadata() or {}
         state = load_file(str(path))
     except (SafetensorError, OSError, ValueError) as exc:
-        raise ValueError(f"{path}: cannot read safetensors (truncated or corrupt?): {exc}") from exc
-    side = path.with_suffix(".json")
-    try:
-        text = side.read_text() if side.is_file() else metadata["tirdtrack"]
-        meta = json.loads(text)
-    except (KeyError, json.JSONDecodeError) as exc:
         raise ValueError(
-            f"{path}: no tirdtrack model config beside it ({side.name}) or in its metadata: {exc}"
-        ) from exc
-    cfg = model_config_from_dict(meta["model_config"], where=f"{path}: model_config")
-    model = build_model(cfg)
+            f"{path}: cannot read safetensors (truncated or corrupt?): {one_line(str(exc))}"
+        ) from None
+    side = path.with_suffix(".json")
+    if side.exists():
+        meta = load_json_bounded(side, MAX_SIDECAR_BYTES)
+        where = str(side)
+    elif "tirdtrack" in metadata:
+        meta = parse_json_text(metadata["tirdtrack"], f"{path}: metadata")
+        where = f"{path}: metadata"
+    else:
+        raise ValueError(f"{path}: no tirdtrack model config beside it ({side.name}) or inside")
+    if not isinstance(meta, Mapping) or not isinstance(meta.get("model_config"), Mapping):
+        raise ValueError(f"{where}: lacks 'model_config' (a mapping of the model config)")
+    _check_state(path, state, meta.get("state_sha256"))
+    cfg, model = _build(path, meta["model_config"])
     _load_state(path, model, state)
     return model.eval(), cfg
