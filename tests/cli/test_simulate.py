@@ -171,3 +171,36 @@ def test_ego_motion_raw_log_converts_with_its_odometry(tmp_path: Path) -> None:
         # millimetre differences at most.
         assert both.sum() > 0.97 * max((da > 0).sum(), (db > 0).sum())
         assert float(np.abs(da[both] - db[both]).max()) < 0.01
+
+
+def _tree(root: Path) -> dict[str, bytes]:
+    return {
+        str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()
+    }
+
+
+def test_interrupted_suite_resumes_to_the_same_bytes(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    import shutil
+
+    args = ["simulate", "--suite", "test", "--seed", "2", "--sequences", "3", "--frames", "2"]
+    assert main([*args, "--out", str(tmp_path / "whole")]) == 0
+    whole = _tree(tmp_path / "whole")
+    cut = tmp_path / "cut"
+    shutil.copytree(tmp_path / "whole", cut)
+    names = read_dataset_list(cut)
+    (cut / "list.txt").unlink()
+    (cut / names[1] / "meta.json").unlink()  # interrupted before meta.json (written last)
+    shutil.rmtree(cut / names[2] / "depth")  # damaged
+    keep = (cut / names[0] / "meta.json").stat().st_mtime_ns
+    with caplog.at_level("WARNING"):
+        assert main([*args, "--out", str(cut)]) == 0
+    assert (cut / names[0] / "meta.json").stat().st_mtime_ns == keep  # finished: kept
+    assert "no meta.json (an interrupted write); simulating it again" in caplog.text
+    assert "damaged" in caplog.text
+    assert _tree(cut) == whole
+    # a folder written with other settings is never overwritten
+    other = ["simulate", "--suite", "test", "--seed", "2", "--sequences", "3", "--frames", "3"]
+    assert main([*other, "--out", str(cut)]) == EXIT_BAD_INPUT
+    assert _tree(cut) == whole

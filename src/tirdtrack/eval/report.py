@@ -10,6 +10,7 @@ with their rules.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import logging
 import math
@@ -19,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tirdtrack.core.atomic import atomic_write, atomic_write_text
 from tirdtrack.core.sequence import Sequence as TrackSequence
 from tirdtrack.io import DatasetError
 from tirdtrack.io.results import read_results, result_paths
@@ -279,7 +281,7 @@ def _plot(report: Report, out: Path, which: str) -> Path:
     ax.legend(loc="lower left" if which == "success" else "lower right", fontsize=8)
     fig.tight_layout()
     path = out / f"{which}_plot.png"
-    fig.savefig(path)
+    atomic_write(path, lambda f: fig.savefig(f, format="png"))
     plt.close(fig)
     return path
 
@@ -337,31 +339,33 @@ def _clean(obj: object) -> object:
     return obj
 
 
+def _csv_text(rows: list[list[str]]) -> str:
+    buf = io.StringIO(newline="")
+    csv.writer(buf).writerows(rows)
+    return buf.getvalue()
+
+
 def write_report(report: Report, out_dir: str | Path) -> dict[str, Path]:
     """Write ``report.md``, ``table.csv``, ``table.tex``, ``scenarios.csv``, ``scores.json`` and
     ``success_plot.png`` / ``precision_plot.png`` into ``out_dir``; returns name → path."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths: dict[str, Path] = {}
-    paths["markdown"] = out / "report.md"
-    paths["markdown"].write_text(render_markdown(report), encoding="utf-8")
-    paths["csv"] = out / "table.csv"
-    with paths["csv"].open("w", newline="", encoding="utf-8") as f:
-        w = csv.writer(f)
-        w.writerow(MAIN_COLUMNS + EXTRA_COLUMNS[1:])
-        for main, extra in zip(main_table(report), _extra_table(report), strict=True):
-            w.writerow([c.replace("–", "") for c in main + extra[1:]])
+    # Every file through a temporary and a rename: an interrupted eval leaves old or new files,
+    # never a half-written table that a later script would read.
+    paths["markdown"] = atomic_write_text(out / "report.md", render_markdown(report))
+    table = [MAIN_COLUMNS + EXTRA_COLUMNS[1:]]
+    for main, extra in zip(main_table(report), _extra_table(report), strict=True):
+        table.append([c.replace("–", "") for c in main + extra[1:]])
+    paths["csv"] = atomic_write_text(out / "table.csv", _csv_text(table))
     if report.by_tag:
         head, rows = _tag_table(report)
-        paths["scenarios"] = out / "scenarios.csv"
-        with paths["scenarios"].open("w", newline="", encoding="utf-8") as f:
-            w = csv.writer(f)
-            w.writerow(head)
-            w.writerows([[c.replace("–", "") for c in r] for r in rows])
-    paths["latex"] = out / "table.tex"
-    paths["latex"].write_text(render_latex(report), encoding="utf-8")
-    paths["json"] = out / "scores.json"
-    paths["json"].write_text(json.dumps(_clean(_json_ready(report)), indent=1), encoding="utf-8")
+        tag_rows = [head] + [[c.replace("–", "") for c in r] for r in rows]
+        paths["scenarios"] = atomic_write_text(out / "scenarios.csv", _csv_text(tag_rows))
+    paths["latex"] = atomic_write_text(out / "table.tex", render_latex(report))
+    paths["json"] = atomic_write_text(
+        out / "scores.json", json.dumps(_clean(_json_ready(report)), indent=1)
+    )
     paths["success_plot"] = _plot(report, out, "success")
     paths["precision_plot"] = _plot(report, out, "precision")
     log.info("report written to %s", out)

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tirdtrack.core.atomic import atomic_write_text
 from tirdtrack.core.sequence import Sequence
 
 from . import DatasetError
@@ -170,7 +171,7 @@ def write_dataset_list(root: str | Path, names: Iterable[str]) -> Path:
             raise ValueError(f"{root / LIST_FILE}: sequence folder {root / name} does not exist")
         out.append(name)
     path = root / LIST_FILE
-    path.write_text("".join(n + "\n" for n in out), encoding="utf-8")
+    atomic_write_text(path, "".join(n + "\n" for n in out))
     return path
 
 

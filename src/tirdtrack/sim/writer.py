@@ -21,7 +21,9 @@ Nothing written depends on the wall clock, so the same call twice gives identica
 
 from __future__ import annotations
 
+import json
 import logging
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -247,7 +249,10 @@ def simulate_suite(
     """A dataset of ``n_sequences`` with a balanced scenario mix and ``list.txt``.
 
     Sequence seeds derive from ``(suite, seed, index)`` (:func:`~.scenarios.sequence_seed`), so
-    train, val and test never share a scene.
+    train, val and test never share a scene. Resumable: a sequence folder that already holds
+    this plan entry, complete (every frame decodes, written with the same command and rig), is
+    kept; an unfinished or damaged one is written again (the log says why); one written with
+    other settings is an error (use another ``out_dir``), never overwritten.
     """
     from tirdtrack.io.dataset import write_dataset_list
 
@@ -256,7 +261,17 @@ def simulate_suite(
     root = Path(out_dir)
     root.mkdir(parents=True, exist_ok=True)
     paths = []
+    rig = rig or Rig()
     for name, scenario, seq_seed in suite_plan(suite, seed, n_sequences):
+        folder = root / name
+        if folder.exists():
+            why = _unfinished(folder, _command(scenario, seq_seed, n_frames, rgb, raw), rig, raw)
+            if why is None:
+                log.info("%s: finished earlier, kept", folder)
+                paths.append(folder)
+                continue
+            log.warning("%s: %s; simulating it again", folder, why)
+            shutil.rmtree(folder)
         paths.append(
             simulate_sequence(
                 root / name,
@@ -272,3 +287,34 @@ def simulate_suite(
         )
     write_dataset_list(root, [p.name for p in paths])
     return paths
+
+
+def _unfinished(folder: Path, command: str, rig: Rig, raw: bool) -> str | None:
+    """Why ``folder`` is not the finished output of ``command`` (``None``: it is).
+
+    Raises:
+        ValueError: the folder holds a complete sequence written with other settings.
+    """
+    from tirdtrack.io import DatasetError
+    from tirdtrack.io.sequence_folder import read_sequence
+
+    if not (folder / "meta.json").is_file():
+        return "no meta.json (an interrupted write)"
+    try:
+        seq = read_sequence(folder, check_all_frames=True)
+    except DatasetError as exc:
+        return f"damaged ({exc})"
+    prov = seq.meta.provenance
+    rig_now = json.loads(json.dumps(rig.to_dict()))
+    if prov.get("command") != command or prov.get("rig") != rig_now:
+        raise ValueError(
+            f"{folder}: holds a sequence written by {prov.get('command')!r} (or another rig), "
+            f"this suite would write {command!r}; use another --out"
+        )
+    true_dir = folder / DEPTH_TRUE_DIR
+    n_true = sum(1 for p in true_dir.glob("*.png") if not p.name.startswith("."))
+    if n_true != len(seq):
+        return f"{DEPTH_TRUE_DIR}/ holds {n_true} of {len(seq)} frames"
+    if raw and not (folder / "raw" / "odometry.txt").is_file():
+        return "raw streams unfinished (no raw/odometry.txt)"
+    return None
