@@ -169,3 +169,76 @@ def test_result_symlink_out_of_the_folder_is_not_followed(
     with pytest.raises(DatasetError, match="would be written outside"):
         run_dataset(TrackerSpec("identity"), seqs, out, progress=False)
     assert not target.exists()
+
+
+def test_resume_checks_what_it_skips(
+    blob_dataset: Callable[..., Path], tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    import json
+
+    from tirdtrack.track.runner import MANIFEST_FILE
+
+    seqs = read_dataset(blob_dataset())
+    out = tmp_path / "res"
+    run_dataset(TrackerSpec("identity"), seqs, out, progress=False)
+    manifest = json.loads((out / MANIFEST_FILE).read_text())
+    assert manifest["run"]["tracker"] == "identity" and manifest["run"]["model_sha256"] is None
+    assert manifest["sequences"]["walk0"]["n_frames"] == 20
+    # another tracker in the same folder: nothing is reused, and the log says why
+    with caplog.at_level("WARNING"):
+        s = run_dataset(TrackerSpec("hotblob"), seqs, out, progress=False)
+    assert sorted(s.tracked) == ["walk0", "walk1"] and s.skipped == []
+    assert "written by another run (differs in tracker)" in s.redone["walk0"]
+    assert "tracking again" in caplog.text
+    # other options of the same tracker: also another run
+    s = run_dataset(
+        TrackerSpec("hotblob", options={"threshold": "otsu"}), seqs, out, progress=False
+    )
+    assert "differs in options" in s.redone["walk1"]
+    # 20 lines of garbage are not "finished"
+    spec = TrackerSpec("hotblob", options={"threshold": "otsu"})
+    result_paths(out, "walk1")["boxes"].write_text("garbage\n" * 20)
+    s = run_dataset(spec, seqs, out, progress=False)
+    assert s.tracked == ["walk1"] and "do not parse" in s.redone["walk1"]
+    # a folder without a manifest (an older tirdtrack, or copied files) is not trusted
+    (out / MANIFEST_FILE).unlink()
+    s = run_dataset(spec, seqs, out, progress=False)
+    assert sorted(s.tracked) == ["walk0", "walk1"] and "no manifest.json" in s.redone["walk0"]
+    assert run_dataset(spec, seqs, out, progress=False).skipped == ["walk0", "walk1"]
+
+
+def test_interrupted_run_resumes_to_the_same_boxes(
+    blob_dataset: Callable[..., Path], tmp_path: Path
+) -> None:
+    import json
+
+    from tirdtrack.track.runner import MANIFEST_FILE
+
+    seqs = read_dataset(blob_dataset())
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    run_dataset(TrackerSpec("hotblob"), seqs, whole, progress=False)
+    run_dataset(TrackerSpec("hotblob"), seqs, cut, progress=False)
+    # interrupted after walk0: walk1's files half-written, its manifest entry not yet added
+    m = json.loads((cut / MANIFEST_FILE).read_text())
+    del m["sequences"]["walk1"]
+    (cut / MANIFEST_FILE).write_text(json.dumps(m))
+    p = result_paths(cut, "walk1")["boxes"]
+    p.write_text(p.read_text()[:40])
+    s = run_dataset(TrackerSpec("hotblob"), seqs, cut, progress=False)
+    assert s.skipped == ["walk0"] and s.tracked == ["walk1"]
+    for name in ("walk0", "walk1"):
+        for key in ("boxes", "confidence", "range"):
+            a, b = result_paths(whole, name)[key], result_paths(cut, name)[key]
+            assert a.read_bytes() == b.read_bytes(), (name, key)
+
+
+def test_model_checksum_covers_the_file_and_its_sidecar(tmp_path: Path) -> None:
+    from tirdtrack.track.runner import model_sha256
+
+    (tmp_path / "m.safetensors").write_bytes(b"weights")
+    a = model_sha256(tmp_path / "m.safetensors")
+    (tmp_path / "m.json").write_text("{}")
+    b = model_sha256(tmp_path / "m.safetensors")
+    (tmp_path / "m.safetensors").write_bytes(b"weightz")
+    c = model_sha256(tmp_path / "m.safetensors")
+    assert len({a, b, c}) == 3 and model_sha256(None) is None

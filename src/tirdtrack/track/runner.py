@@ -2,16 +2,22 @@
 
 Each sequence is initialised on frame 0 with its ground-truth box and tracked to the end; the
 runner writes ``<seq>.txt``, ``<seq>_confidence.value``, ``<seq>_time.txt`` and ``<seq>_range.txt``
-(:mod:`tirdtrack.io.results`). Finished sequences (a box file with the right line count) are
-skipped on a rerun, so an interrupted job resumes where it stopped; every finished sequence is on
-disk even if a later one fails. With ``workers > 1`` sequences run in parallel processes (spawned,
-so CUDA and torch threads behave), each building its tracker once from a picklable
-:class:`~tirdtrack.track.registry.TrackerSpec`. Times are the seconds spent in ``initialize`` /
-``track`` per frame (pytracking's convention: frame loading is not the tracker's time).
+(:mod:`tirdtrack.io.results`) and keeps ``manifest.json``: the run's identity (tracker, model
+checksum, options, device) and, per finished sequence, its length and ground-truth checksum. A
+rerun skips a sequence only if the manifest's run equals this one, lists the sequence unchanged,
+and its result files parse with one line per frame; anything else is tracked again (the log
+says why), so an interrupted job resumes where it stopped and a changed tracker or model never
+reuses old results. Every finished sequence is on disk even if a later one fails. With
+``workers > 1`` sequences run in parallel processes (spawned, so CUDA and torch threads behave),
+each building its tracker once from a picklable :class:`~tirdtrack.track.registry.TrackerSpec`.
+Times are the seconds spent in ``initialize`` / ``track`` per frame (pytracking's convention:
+frame loading is not the tracker's time).
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import logging
 import math
 import multiprocessing as mp
@@ -20,17 +26,28 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from tirdtrack.core.errors import DatasetError
+from tirdtrack import __version__
+from tirdtrack.core.atomic import atomic_write_text
+from tirdtrack.core.errors import DatasetError, load_json_bounded
 from tirdtrack.core.sequence import Sequence as TrackSequence
-from tirdtrack.io.results import SequenceResult, has_results, result_paths, write_results
+from tirdtrack.io.results import SequenceResult, read_results, result_paths, write_results
 
 from .base import Tracker
 from .registry import TrackerSpec, build_tracker
 
-__all__ = ["RunSummary", "run_dataset", "track_sequence"]
+__all__ = [
+    "MANIFEST_FILE",
+    "RunSummary",
+    "model_sha256",
+    "run_dataset",
+    "run_identity",
+    "sequence_identity",
+    "track_sequence",
+]
 
 log = logging.getLogger(__name__)
 
@@ -78,10 +95,13 @@ def track_sequence(
 
 @dataclass
 class RunSummary:
-    """What a run did: sequences tracked now, skipped as finished, and frames tracked."""
+    """What a run did: sequences tracked now, skipped as finished (and verified), redone, and
+    frames tracked."""
 
     tracked: list[str] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
+    #: sequences that had results which could not be reused → the reason
+    redone: dict[str, str] = field(default_factory=dict)
     frames: int = 0
     seconds: float = 0.0
 
@@ -104,6 +124,108 @@ def _worker_init(spec: TrackerSpec, threads: int) -> None:
 
     torch.set_num_threads(threads)
     _WORKER_TRACKER = build_tracker(spec)
+
+
+#: the results folder's record of what produced its files (docs/tracking.md, "Resuming").
+MANIFEST_FILE = "manifest.json"
+_MANIFEST_FORMAT = "tirdtrack-results"
+
+
+def _file_sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def model_sha256(checkpoint: str | Path | None) -> str | None:
+    """SHA-256 of a tracker's model files: the checkpoint (every file of it, for a folder) and
+    its JSON sidecar; ``None`` without a checkpoint."""
+    if checkpoint is None:
+        return None
+    path = Path(checkpoint)
+    files = sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else [path]
+    side = path.with_suffix(".json")
+    if path.is_file() and side.is_file() and side != path:
+        files.append(side)
+    h = hashlib.sha256()
+    for f in files:
+        h.update(f"{f.relative_to(path) if path.is_dir() else f.name}|".encode())
+        h.update(_file_sha256(f).encode())
+    return h.hexdigest()
+
+
+def run_identity(spec: TrackerSpec) -> dict[str, Any]:
+    """What decides a tracker's output: name, model checksum, options and device (as JSON).
+
+    Two runs with equal identities write the same result files, so only their results may be
+    reused on a resume.
+    """
+    ident = {
+        "tracker": spec.name,
+        "model_sha256": model_sha256(spec.checkpoint),
+        "options": dict(spec.options),
+        "device": spec.device,
+    }
+    # Normalised through JSON (tuples → lists, enums/paths → str), as it is compared to the file.
+    return dict(json.loads(json.dumps(ident, sort_keys=True, default=str)))
+
+
+def sequence_identity(seq: TrackSequence) -> dict[str, Any]:
+    """What decides a sequence's results besides the tracker: its length and ground truth
+    (the start box). The folder is not part of it: a dataset that moved keeps its results."""
+    gt = np.ascontiguousarray(seq.gt_xywh, dtype=np.float64)
+    return {"n_frames": len(seq), "gt_sha256": hashlib.sha256(gt.tobytes()).hexdigest()}
+
+
+def _read_manifest(out: Path) -> dict[str, Any] | None:
+    path = out / MANIFEST_FILE
+    if not path.exists():
+        return None
+    try:
+        d = load_json_bounded(path, 64 << 20)
+    except DatasetError as exc:
+        log.warning("%s; results in %s are not reused", exc, out)
+        return None
+    ok = (
+        isinstance(d, dict)
+        and d.get("format") == _MANIFEST_FORMAT
+        and isinstance(d.get("run"), dict)
+        and isinstance(d.get("sequences"), dict)
+    )
+    if not ok:
+        log.warning("%s: not a results manifest; results in %s are not reused", path, out)
+        return None
+    return d
+
+
+def _write_manifest(out: Path, manifest: dict[str, Any]) -> None:
+    atomic_write_text(out / MANIFEST_FILE, json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+
+
+def _reuse_fault(
+    out: Path, manifest: dict[str, Any] | None, run: dict[str, Any], seq: TrackSequence
+) -> str | None:
+    """Why the results of ``seq`` in ``out`` cannot be reused (``None``: they can)."""
+    if not result_paths(out, seq.name)["boxes"].is_file():
+        return "no results yet"
+    if manifest is None:
+        return f"no {MANIFEST_FILE} says which tracker wrote the results"
+    if manifest["run"] != run:
+        old = manifest["run"]
+        diff = sorted(k for k in set(old) | set(run) if old.get(k) != run.get(k))
+        return f"the results were written by another run (differs in {', '.join(diff)})"
+    entry = manifest["sequences"].get(seq.name)
+    if entry is None:
+        return f"{MANIFEST_FILE} does not list it as finished"
+    if entry != sequence_identity(seq):
+        return "the sequence changed since (its length or ground truth)"
+    try:
+        read_results(out, seq.name, len(seq))
+    except DatasetError as exc:
+        return f"its result files do not parse ({exc})"
+    return None
 
 
 def _check_inside(out: Path, seq_name: str) -> None:
@@ -154,15 +276,42 @@ def run_dataset(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     summary = RunSummary()
+    run = run_identity(spec)
+    manifest = _read_manifest(out)
     todo = []
     for seq in sequences:
         _check_inside(out, seq.name)
-        if not overwrite and has_results(out, seq.name, len(seq)):
+        why = "--overwrite" if overwrite else _reuse_fault(out, manifest, run, seq)
+        if why is None:
             summary.skipped.append(seq.name)
         else:
+            if why != "no results yet":
+                log.warning("%s: tracking again: %s", seq.name, why)
+                summary.redone[seq.name] = why
             todo.append(seq)
     if summary.skipped:
         log.info("%d sequences already finished in %s, skipped", len(summary.skipped), out)
+    # The manifest is rewritten before tracking: entries of another run, or of sequences about
+    # to be redone, must not vouch for files that are being replaced.
+    keep = (
+        {n: manifest["sequences"][n] for n in summary.skipped}
+        if manifest is not None and manifest["run"] == run
+        else {}
+    )
+    manifest = {
+        "format": _MANIFEST_FORMAT,
+        "version": 1,
+        "run": run,
+        "tirdtrack": __version__,
+        "sequences": keep,
+    }
+    _write_manifest(out, manifest)
+    by_name = {s.name: s for s in todo}
+
+    def finished(name: str) -> None:
+        manifest["sequences"][name] = sequence_identity(by_name[name])
+        _write_manifest(out, manifest)
+
     total = sum(len(s) for s in todo)
     bar = tqdm(total=total, unit="frame", disable=not progress or not todo, desc=spec.name)
     try:
@@ -171,6 +320,7 @@ def run_dataset(
             for seq in todo:
                 res = track_sequence(tracker, seq, bar.update)
                 write_results(out, seq.name, res)
+                finished(seq.name)
                 summary.tracked.append(seq.name)
                 summary.frames += len(seq)
                 summary.seconds += _seconds(res)
@@ -193,6 +343,7 @@ def run_dataset(
                 futures = [pool.submit(_worker_run, str(s.path), str(out)) for s in todo]
                 for fut in as_completed(futures):
                     name, n, seconds = fut.result()
+                    finished(name)
                     bar.update(n)
                     summary.tracked.append(name)
                     summary.frames += n
