@@ -103,6 +103,26 @@ def test_resume_equals_uninterrupted(tmp_path: Path, tiny, sim_generator) -> Non
     assert [r["train/total"] for r in c.history] == pytest.approx(
         [r["train/total"] for r in a.history], abs=1e-6
     )
+    # exactly one metrics row per epoch after the resume
+    rows = [json.loads(line) for line in (c.run_dir / "metrics.jsonl").read_text().splitlines()]
+    assert [r["epoch"] for r in rows] == [1.0, 2.0]
+
+
+def test_resume_drops_metrics_rows_logged_after_the_checkpoint(  # type: ignore[no-untyped-def]
+    tmp_path: Path, tiny, sim_generator
+) -> None:
+    over = [*tiny, "train.epochs=2", "train.samples_per_epoch=4", "data.val=[]"]
+    cfg = load_config(CONFIGS / "tird_fast.yaml", [*over, "train.checkpoint_every=1"])
+    b = train(
+        cfg, out=tmp_path / "b", base_dir=tmp_path, sim_generator=sim_generator, until_epoch=1
+    )
+    metrics = b.run_dir / "metrics.jsonl"
+    # killed after logging epoch 2 but before its checkpoint was written
+    metrics.write_text(metrics.read_text() + json.dumps({"epoch": 2.0, "train/total": 9.0}) + "\n")
+    c = train(None, resume=b.run_dir, base_dir=tmp_path, sim_generator=sim_generator)
+    rows = [json.loads(line) for line in metrics.read_text().splitlines()]
+    assert [r["epoch"] for r in rows] == [1.0, 2.0] and rows[1]["train/total"] != 9.0
+    assert rows == [json.loads(json.dumps(r, sort_keys=True)) for r in c.history]
 
 
 def test_init_from_checkpoint_and_kind_check(tmp_path: Path, tiny, sim_generator) -> None:  # type: ignore[no-untyped-def]

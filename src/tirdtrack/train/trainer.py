@@ -39,6 +39,7 @@ from torch import nn
 
 from tirdtrack.config.loader import dump_config
 from tirdtrack.config.schema import ExperimentConfig
+from tirdtrack.core.atomic import atomic_write_text
 from tirdtrack.core.boxes import torch_box_iou
 from tirdtrack.core.sequence import Sequence
 from tirdtrack.data.loader import build_loader
@@ -292,6 +293,11 @@ class Trainer:
         self.epoch = int(extra["epoch"])
         self.iteration = int(extra["iteration"])
         self.history = list(extra.get("history") or [])
+        if self.dist.is_main:
+            # Rows the interrupted run logged after this checkpoint would be logged again:
+            # metrics.jsonl is rewritten to the checkpoint's history, one row per epoch.
+            text = "".join(json.dumps(row, sort_keys=True) + "\n" for row in self.history)
+            atomic_write_text(self.run_dir / "metrics.jsonl", text)
         log.info("resumed from %s at epoch %d, iteration %d", path, self.epoch, self.iteration)
 
     # -- one step / one epoch --------------------------------------------------------------------
