@@ -142,7 +142,7 @@ def test_deep_yaml_bad_utf8_and_infinite_offset_name_the_file(tmp_path: Path) ->
     with pytest.raises(ValueError, match=r"c\.yaml: YAML nested deeper than 32 levels"):
         load_calibration(p)
     p.write_text("camera: " + "[" * 40 + "]" * 40)
-    with pytest.raises(ValueError, match=r"c\.yaml: nested deeper than 32 levels"):
+    with pytest.raises(ValueError, match=r"c\.yaml: (YAML )?nested deeper than 32 levels"):
         load_calibration(p)
     p.write_bytes(b"camera: {width: \xff}")
     with pytest.raises(ValueError, match=r"c\.yaml: calibration file is not UTF-8 text"):

@@ -20,6 +20,7 @@ focal lengths, a principal point outside the image, missing or unknown keys.
 from __future__ import annotations
 
 import logging
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -158,6 +159,15 @@ def calibration_from_dict(d: Any, source: str = "calibration") -> Calibration:
 
 def load_yaml_text(text: str, where: str) -> Any:
     """``yaml.safe_load`` within the nesting limit; faults (with line) name ``where``."""
+    # PyYAML's parser is recursive and slow on deep documents (seconds for 1000 levels): refuse
+    # deep flow brackets and deep block indentation from the text, before parsing.
+    depth = deepest = 0
+    for m in _FLOW_RE.finditer(_QUOTED_RE.sub("", text)):
+        depth += 1 if m.group() in "[{" else -1
+        deepest = max(deepest, depth)
+    indent = max((len(m.group()) for m in _INDENT_RE.finditer(text)), default=0)
+    if deepest > MAX_NESTING or indent > 4 * MAX_NESTING:
+        raise DatasetError(where, f"YAML nested deeper than {MAX_NESTING} levels")
     try:
         d = yaml.safe_load(text)
     except yaml.YAMLError as exc:
@@ -190,6 +200,9 @@ def save_calibration(path: str | Path, calib: Calibration) -> Path:
     return atomic_write_text(path, yaml.safe_dump(calibration_to_dict(calib), sort_keys=False))
 
 
+_QUOTED_RE = re.compile(r"'[^'\n]*'|\"(?:[^\"\\\n]|\\.)*\"")
+_FLOW_RE = re.compile(r"[\[\]{}]")
+_INDENT_RE = re.compile(r"^[ \t-]+", re.MULTILINE)
 #: largest calibration file read (real ones are under 2 KiB).
 MAX_CALIBRATION_BYTES = 1 << 20
 

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from tirdtrack.core.atomic import atomic_write_text
+from tirdtrack.core.errors import read_text_bounded
 from tirdtrack.core.sequence import Sequence
 
 from . import DatasetError
@@ -132,10 +133,9 @@ def read_dataset_list(root: str | Path) -> list[str]:
     """
     root = Path(root)
     path = root / LIST_FILE
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except FileNotFoundError:
-        raise DatasetError(f"{path}: file not found (a dataset folder needs one)") from None
+    if not path.exists() and not path.is_symlink():
+        raise DatasetError(f"{path}: file not found (a dataset folder needs one)")
+    lines = read_text_bounded(path, 64 << 20).splitlines()
     names: list[str] = []
     seen: dict[str, int] = {}
     for i, raw in enumerate(lines):
@@ -144,6 +144,11 @@ def read_dataset_list(root: str | Path) -> list[str]:
             continue
         if name in seen:
             raise DatasetError(f"{path}: line {i + 1}: {name!r} already listed (line {seen[name]})")
+        if Path(name).is_absolute() or ".." in Path(name).parts:
+            raise DatasetError(
+                f"{path}: line {i + 1}: {name!r} leaves the dataset folder (names are relative "
+                "to it, without '..')"
+            )
         if not (root / name).is_dir():
             raise DatasetError(
                 f"{path}: line {i + 1}: sequence folder {root / name} does not exist"

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import struct
+import tokenize
 import zipfile
 import zlib
 from pathlib import Path
@@ -62,7 +63,16 @@ def _read_array(
             shape, fortran, dtype = npformat.read_array_header_2_0(f)
         else:
             raise ValueError(f"unknown .npy format version {version}")
-    except (ValueError, TypeError, SyntaxError, EOFError, OverflowError) as exc:
+    except (
+        ValueError,
+        TypeError,
+        SyntaxError,
+        EOFError,
+        OverflowError,
+        tokenize.TokenError,  # numpy tokenizes the header's dict literal
+        RecursionError,
+        MemoryError,  # a deeply nested literal overflows the parser's stack
+    ) as exc:
         raise DatasetError(where, f"not a valid .npy array header ({exc})") from None
     fault = _dtype_fault(dtype, kinds, structured)
     if fault is not None:
