@@ -43,3 +43,28 @@ def test_console_script_runs() -> None:
 
 def test_parser_builds() -> None:
     assert build_parser().prog == "tirdtrack"
+
+
+def test_os_errors_and_multiline_messages_become_one_line_exit_2(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import tirdtrack.cli.inspect_cmd as inspect_cmd
+
+    def denied(args: object) -> int:
+        raise PermissionError(13, "Permission denied", "/data/seq/meta.json")
+
+    monkeypatch.setattr(inspect_cmd, "run", denied)
+    assert main(["inspect", "x"]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert err == "tirdtrack inspect: error: /data/seq/meta.json: Permission denied\n"
+
+    def multiline(args: object) -> int:
+        raise ValueError("c.yaml: not valid YAML: while parsing\n  in line 3\n  column 2")
+
+    monkeypatch.setattr(inspect_cmd, "run", multiline)
+    assert main(["inspect", "x"]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert (
+        err
+        == "tirdtrack inspect: error: c.yaml: not valid YAML: while parsing in line 3 column 2\n"
+    )
