@@ -23,7 +23,6 @@ COCO's ``[x, y, w, h]`` pixels from the top-left corner, used as they are.
 from __future__ import annotations
 
 import itertools
-import json
 import logging
 import re
 from collections import defaultdict
@@ -34,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from tirdtrack.core.boxes import box_iou
+from tirdtrack.core.errors import load_json_bounded
 from tirdtrack.core.sequence import Sequence, SequenceMeta, TirEncoding
 
 from . import DatasetError
@@ -65,8 +65,8 @@ def is_coco_file(path: str | Path) -> bool:
     if not (p.is_file() and p.suffix.lower() == ".json"):
         return False
     try:
-        head = json.loads(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        head = load_json_bounded(p)
+    except DatasetError:
         return False
     return (
         isinstance(head, dict)
@@ -76,10 +76,7 @@ def is_coco_file(path: str | Path) -> bool:
 
 
 def _read_json(path: Path) -> dict[str, Any]:
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise DatasetError(f"{path}: cannot read COCO JSON: {exc}") from None
+    data = load_json_bounded(path, what="COCO JSON file")
     if not isinstance(data, dict) or not isinstance(data.get("images"), list):
         raise DatasetError(f"{path}: not a COCO file (no 'images' list)")
     if not isinstance(data.get("annotations"), list):
@@ -91,7 +88,10 @@ def _category_id(data: dict[str, Any], name: str, path: Path) -> int:
     cats = data.get("categories") or []
     for c in cats:
         if isinstance(c, dict) and str(c.get("name", "")).lower() == name.lower():
-            return int(c["id"])
+            cid = c.get("id")
+            if isinstance(cid, bool) or not isinstance(cid, int):
+                raise DatasetError(f"{path}: category {name!r} has id {cid!r}, not an integer")
+            return cid
     have = sorted(str(c.get("name")) for c in cats if isinstance(c, dict))
     raise DatasetError(f"{path}: no category {name!r} (categories: {have})")
 
@@ -102,7 +102,7 @@ def _images(data: dict[str, Any], image_dir: Path, path: Path) -> list[CocoImage
         try:
             name = str(im.get("file_name", im.get("filename")))
             by_id[int(im["id"])] = (name, int(im["width"]), int(im["height"]))
-        except (KeyError, TypeError, ValueError, AttributeError):
+        except (KeyError, TypeError, ValueError, AttributeError, OverflowError):
             raise DatasetError(
                 f"{path}: images[{i}] needs id, file_name (or filename), width and height"
             ) from None
@@ -115,7 +115,7 @@ def _images(data: dict[str, Any], image_dir: Path, path: Path) -> list[CocoImage
             img_id = int(ann["image_id"])
             box = [float(v) for v in ann["bbox"]]
             cat = int(ann["category_id"])
-        except (KeyError, TypeError, ValueError):
+        except (KeyError, TypeError, ValueError, AttributeError, OverflowError):
             raise DatasetError(
                 f"{path}: annotations[{i}] needs image_id, bbox [x, y, w, h] and category_id"
             ) from None

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import configparser
 import logging
+import math
 import os
 import re
 from pathlib import Path
@@ -26,11 +27,12 @@ from typing import Any
 
 import numpy as np
 
+from tirdtrack.core.errors import read_text_bounded
 from tirdtrack.core.sequence import Sequence, SequenceMeta, TirEncoding
 
 from . import DatasetError
 from .images import IMAGE_SUFFIXES, read_image
-from .sequence_folder import depth_to_metres, read_groundtruth
+from .sequence_folder import depth_to_metres, read_groundtruth, read_text_lines
 
 __all__ = ["numbered_images", "read_depthtrack", "read_got10k", "read_lsotb", "read_rgbt234"]
 
@@ -195,14 +197,12 @@ def _read_label(path: Path, n: int) -> np.ndarray | None:
     """A GOT-10k ``*.label`` file: one integer per frame; ``None`` if the file does not exist."""
     if not path.exists():
         return None
-    lines = [ln.strip() for ln in path.read_text(encoding="utf-8").splitlines()]
-    while lines and not lines[-1]:
-        lines.pop()
+    lines = [ln.strip() for ln in read_text_lines(path)]
     values = np.empty(len(lines), dtype=np.int64)
     for i, ln in enumerate(lines):
         try:
             values[i] = int(float(ln))
-        except ValueError:
+        except (ValueError, OverflowError):
             raise DatasetError(f"{path}: line {i + 1}: not an integer ({ln!r})") from None
     if values.size != n:
         raise DatasetError(f"{path}: {values.size} labels for {n} frames")
@@ -251,12 +251,14 @@ def read_got10k(path: str | Path, one_based: bool = False) -> Sequence:
     if ini.exists():
         parser = configparser.ConfigParser(interpolation=None)
         try:
-            parser.read(ini, encoding="utf-8")
+            parser.read_string(read_text_bounded(ini, 1 << 20), source=str(ini))
         except configparser.Error as exc:
             raise DatasetError(f"{ini}: not a readable .ini file ({exc})") from None
         for section in parser.sections():
             attributes.update(parser.items(section))
         fps = _parse_fps(str(attributes.get("anno_fps", ""))) or fps
+        if not (math.isfinite(fps) and 0 < fps <= 10_000):
+            raise DatasetError(ini, f"anno_fps {attributes['anno_fps']!r} is not a frame rate")
     meta = SequenceMeta(
         name=root.name,
         n_frames=n,
