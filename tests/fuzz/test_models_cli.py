@@ -179,3 +179,30 @@ def test_cli_on_mutated_sequences(seq_seed: Path, ops: list, which: str, command
         check(f"CLI {command}", lambda: _cli(argv), (seq,))
         new = {p for p in root.rglob("*")} - before
         assert all(p == out or out in p.parents for p in new), sorted(new)
+
+
+class _Planted:
+    """Unpickling this would create ``marker`` (what a malicious file would do, harmlessly)."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self) -> tuple:
+        return (Path.touch, (self.marker,))
+
+
+def test_planted_pickles_never_run(tmp_path: Path, model_seeds: ModelSeeds) -> None:
+    import numpy as np
+
+    from tirdtrack.io.npyfile import read_npz_checked
+    from tirdtrack.io.pointcloud import read_npy
+
+    marker = tmp_path / "pwned"
+    raw = dict(model_seeds.raw, extra={"x": _Planted(marker)})
+    torch.save(raw, tmp_path / "m.pt")
+    check("checkpoint .pt", lambda: load_checkpoint(tmp_path / "m.pt"), (tmp_path / "m.pt",))
+    np.save(tmp_path / "c.npy", np.array([_Planted(marker)], dtype=object), allow_pickle=True)
+    check(".npy cloud", lambda: read_npy(tmp_path / "c.npy"), (tmp_path / "c.npy",))
+    np.savez(tmp_path / "p.npz", a=np.array([_Planted(marker)], dtype=object))
+    check("per_frame.npz", lambda: read_npz_checked(tmp_path / "p.npz"), (tmp_path / "p.npz",))
+    assert not marker.exists()
