@@ -276,15 +276,18 @@ def read_coco_sequences(
         gt[bad] = np.nan  # degenerate COCO boxes: treated as absent, never as a target
         tag = "linked" if len(members) > 1 else "still"
         name = f"{first.path.stem}_obj{members[0][1]}"
-        meta = SequenceMeta(
-            name=name,
-            n_frames=len(members),
-            width=first.width,
-            height=first.height,
-            tir=TirEncoding(bit_depth=8, kind="agc"),
-            tags=("coco", tag),
-            provenance={"layout": "coco", "source": str(path), "category": category},
-        )
+        try:
+            meta = SequenceMeta(
+                name=name,
+                n_frames=len(members),
+                width=first.width,
+                height=first.height,
+                tir=TirEncoding(bit_depth=8, kind="agc"),
+                tags=("coco", tag),
+                provenance={"layout": "coco", "source": str(path), "category": category},
+            )
+        except ValueError as exc:  # a name or image size the sequence format refuses
+            raise DatasetError(path, f"image {first.path.name!r}: {exc}") from None
         loader = _ImageLoader(files, first.width, first.height)
         seqs.append(Sequence(meta, gt, {"tir": loader}, path=str(path)))
     n_linked = sum(1 for s in seqs if len(s) > 1)

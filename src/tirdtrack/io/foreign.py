@@ -193,6 +193,15 @@ def _shift(gt: np.ndarray, one_based: bool) -> np.ndarray:
     return gt
 
 
+def _meta(root: Path, **fields: Any) -> SequenceMeta:
+    """``SequenceMeta(**fields)``; a value it refuses (a folder name that is no valid sequence
+    name, say) becomes a DatasetError naming the folder."""
+    try:
+        return SequenceMeta(**fields)
+    except ValueError as exc:
+        raise DatasetError(root, str(exc)) from None
+
+
 def _read_label(path: Path, n: int) -> np.ndarray | None:
     """A GOT-10k ``*.label`` file: one integer per frame; ``None`` if the file does not exist."""
     if not path.exists():
@@ -259,7 +268,8 @@ def read_got10k(path: str | Path, one_based: bool = False) -> Sequence:
         fps = _parse_fps(str(attributes.get("anno_fps", ""))) or fps
         if not (math.isfinite(fps) and 0 < fps <= 10_000):
             raise DatasetError(ini, f"anno_fps {attributes['anno_fps']!r} is not a frame rate")
-    meta = SequenceMeta(
+    meta = _meta(
+        root,
         name=root.name,
         n_frames=n,
         width=w,
@@ -284,7 +294,8 @@ def read_lsotb(path: str | Path, one_based: bool = False) -> Sequence:
         gt_file = root / "groundtruth.txt"
     loaders, n, w, h, tir_dtype = _make_loaders({"tir": numbered_images(root / "img")}, root)
     gt = _shift(read_groundtruth(gt_file, n_frames=n, strict=False), one_based)
-    meta = SequenceMeta(
+    meta = _meta(
+        root,
         name=root.name,
         n_frames=n,
         width=w,
@@ -315,7 +326,8 @@ def read_rgbt234(path: str | Path, one_based: bool = False, with_rgb: bool = Tru
         per_frame["visible_xywh"] = _shift(
             read_groundtruth(root / "visible.txt", n_frames=n, strict=False), one_based
         )
-    meta = SequenceMeta(
+    meta = _meta(
+        root,
         name=root.name,
         n_frames=n,
         width=w,
@@ -336,7 +348,8 @@ def read_depthtrack(path: str | Path, one_based: bool = False) -> Sequence:
     files = {"rgb": numbered_images(root / "color"), "depth": numbered_images(root / "depth")}
     loaders, n, w, h, _ = _make_loaders(files, root)
     gt = _shift(read_groundtruth(root / "groundtruth.txt", n_frames=n, strict=False), one_based)
-    meta = SequenceMeta(
+    meta = _meta(
+        root,
         name=root.name,
         n_frames=n,
         width=w,
