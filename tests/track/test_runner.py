@@ -242,3 +242,17 @@ def test_model_checksum_covers_the_file_and_its_sidecar(tmp_path: Path) -> None:
     (tmp_path / "m.safetensors").write_bytes(b"weightz")
     c = model_sha256(tmp_path / "m.safetensors")
     assert len({a, b, c}) == 3 and model_sha256(None) is None
+
+
+def test_a_run_on_part_of_the_dataset_keeps_the_other_entries(
+    blob_dataset: Callable[..., Path], tmp_path: Path
+) -> None:
+    seqs = read_dataset(blob_dataset())
+    out = tmp_path / "res"
+    run_dataset(TrackerSpec("identity"), seqs, out, progress=False)
+    again = run_dataset(TrackerSpec("identity"), seqs[:1], out, progress=False, overwrite=True)
+    assert again.tracked == ["walk0"] and again.redone == {"walk0": "--overwrite"}
+    assert run_dataset(TrackerSpec("identity"), seqs, out, progress=False).skipped == [
+        "walk0",
+        "walk1",
+    ]

@@ -281,7 +281,9 @@ def run_dataset(
     todo = []
     for seq in sequences:
         _check_inside(out, seq.name)
-        why = "--overwrite" if overwrite else _reuse_fault(out, manifest, run, seq)
+        why = _reuse_fault(out, manifest, run, seq)
+        if overwrite and why is None:
+            why = "--overwrite"
         if why is None:
             summary.skipped.append(seq.name)
         else:
@@ -292,9 +294,11 @@ def run_dataset(
     if summary.skipped:
         log.info("%d sequences already finished in %s, skipped", len(summary.skipped), out)
     # The manifest is rewritten before tracking: entries of another run, or of sequences about
-    # to be redone, must not vouch for files that are being replaced.
+    # to be redone, must not vouch for files that are being replaced. Entries of this run for
+    # sequences not in this call stay (a later call on them may skip them).
+    redo = {s.name for s in todo}
     keep = (
-        {n: manifest["sequences"][n] for n in summary.skipped}
+        {n: e for n, e in manifest["sequences"].items() if n not in redo}
         if manifest is not None and manifest["run"] == run
         else {}
     )
