@@ -29,7 +29,7 @@ from tirdtrack.io.calibration import Calibration, load_calibration, save_calibra
 from tirdtrack.io.dataset import read_dataset_list, write_dataset_list
 from tirdtrack.io.images import read_image
 from tirdtrack.io.meta import read_meta
-from tirdtrack.io.pointcloud import read_kitti_bin, read_npy
+from tirdtrack.io.pointcloud import read_kitti_bin, read_npy, read_pcd
 from tirdtrack.io.results import SequenceResult, read_results, write_results
 from tirdtrack.io.sequence_folder import read_groundtruth, read_sequence, write_sequence
 
@@ -329,3 +329,41 @@ def test_results_bytes(seeds: Seeds, ops: list, which: str) -> None:
         for name, b in seeds.results.items():
             write(root / name, mutate(b, ops) if name == which else b)
         check("result files", lambda: read_results(root, "s", n_frames=N), (root / which,))
+
+
+@pytest.fixture(scope="module")
+def pcd_seeds(tmp_path_factory: pytest.TempPathFactory) -> dict[str, bytes]:
+    from pypcd4 import Encoding, PointCloud
+
+    rng = np.random.default_rng(0)
+    pts = np.column_stack([rng.normal(size=(20, 3)), rng.uniform(0, 100, 20)]).astype(np.float32)
+    out = {}
+    for enc in ("ASCII", "BINARY", "BINARY_COMPRESSED"):
+        p = tmp_path_factory.mktemp("fuzzpcd") / f"{enc}.pcd"
+        PointCloud.from_xyzi_points(pts).save(p, encoding=getattr(Encoding, enc))
+        out[enc] = p.read_bytes()
+    return out
+
+
+_PCD_LIES = st.sampled_from(
+    [b"POINTS 20", b"POINTS 99999999999", b"WIDTH 99999999999", b"SIZE 4 4 4 4", b"SIZE 8 1 2 4"]
+)
+
+
+@FUZZ
+@given(
+    ops=MUTATIONS,
+    enc=st.sampled_from(["ASCII", "BINARY", "BINARY_COMPRESSED"]),
+    lie=st.one_of(st.none(), _PCD_LIES),
+)
+def test_pcd_cloud(pcd_seeds: dict[str, bytes], ops: list, enc: str, lie: bytes | None) -> None:
+    data = pcd_seeds[enc]
+    if lie is not None:  # a header line that lies (point count, field sizes)
+        key = lie.split(b" ")[0]
+        lines = data.split(b"\n")
+        data = b"\n".join(lie if ln.startswith(key + b" ") else ln for ln in lines)
+    else:
+        data = mutate(data, ops)
+    with _scratch() as d:
+        p = write(Path(d) / "c.pcd", data)
+        check("PCD cloud", lambda: read_pcd(p), (p,))

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import DatasetError
 from .npyfile import read_npy_checked
 
 __all__ = [
@@ -106,8 +107,17 @@ def read_pcd(path: str | Path) -> PointCloud:
     try:
         pc = Pcd.from_path(path)
     except Exception as exc:  # pypcd4 raises assorted types on malformed headers/data
-        raise ValueError(f"{path}: cannot read PCD: {exc}") from exc
+        raise DatasetError(path, f"cannot read PCD ({type(exc).__name__}: {exc})") from None
     data = pc.pc_data
+    md = pc.metadata
+    # An ASCII body is read line by line whatever the header says: a header that lies about
+    # the point count is refused rather than trusted or ignored.
+    if not (md.points == md.width * md.height == data.size):
+        raise DatasetError(
+            path,
+            f"PCD header says {md.points} points ({md.width}x{md.height}), the data holds "
+            f"{data.size}",
+        )
     names = data.dtype.names or ()
     for f in ("x", "y", "z"):
         if f not in names:
