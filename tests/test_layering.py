@@ -20,7 +20,7 @@ ALLOWED: dict[str, set[str]] = {
     "models": {"core", "config"},
     "train": {"core", "config", "data", "models", "io", "sim", "track", "eval"},
     "track": {"core", "io", "models", "config"},
-    "eval": {"core", "io"},
+    "eval": {"core", "io", "config"},
     "live": {"core", "config", "io", "convert", "models", "track"},
     "annotate": {"core", "io", "config", "models", "track", "train", "eval"},
     "cli": {

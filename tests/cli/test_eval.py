@@ -41,6 +41,14 @@ def test_eval_single_sequence_and_protocol_override(
     assert "frame 0 kept" in text
     assert main([*args, "--set", "frame_zero=yes"]) == EXIT_BAD_INPUT
     assert "protocol override 'frame_zero=yes'" in capsys.readouterr().err
+    # every protocol field is typed by its annotation (a float given as an int, a tuple as a list)
+    sets = ["precision_at_px=15", "sr_thresholds=0.3,0.6"]
+    assert main([*args, *[a for kv in sets for a in ("--set", kv)]]) == 0
+    text = (out / "report.md").read_text()
+    assert "centre error ≤ 15 px" in text and "SR@{0.3, 0.6}" in text
+    assert main([*args, "--set", "precision_at_px=far"]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert "protocol override 'precision_at_px=far': expected a float, got 'far'" in err
 
 
 def test_eval_malformed_results_name_file_and_line(

@@ -106,6 +106,24 @@ def test_track_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert code == 2 and "bad options" in capsys.readouterr().err
 
 
+def test_track_options_are_typed_values() -> None:
+    from tirdtrack.cli.main import build_parser
+
+    opts = ["update_interval=25", "lost_threshold=1e-3", "threshold=otsu", "window=false"]
+    argv = ["track", "--tracker", "hotblob", "--dataset", "d", "--out", "o"]
+    args = build_parser().parse_args([*argv, *[a for kv in opts for a in ("--opt", kv)]])
+    got = dict(args.opt)
+    assert got == {
+        "update_interval": 25,
+        "lost_threshold": 0.001,
+        "threshold": "otsu",
+        "window": False,
+    }
+    assert type(got["update_interval"]) is int and type(got["lost_threshold"]) is float
+    with pytest.raises(SystemExit):
+        build_parser().parse_args([*argv, "--opt", "no_value"])
+
+
 def _tiny_checkpoint(path: Path, tir_mode: str) -> Path:
     import torch
 

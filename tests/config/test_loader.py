@@ -187,3 +187,43 @@ def test_dump_round_trip(tmp_path: Path) -> None:
     back = load_config(_write(tmp_path / "dump.yaml", text), schema=Root)
     assert back == cfg
     assert config_from_dict(Root, config_to_dict(cfg)) == cfg
+
+
+def test_untyped_values_read_as_yaml_with_a_float_fallback() -> None:
+    from tirdtrack.config import parse_option, parse_scalar
+
+    assert parse_scalar("25") == 25 and isinstance(parse_scalar("25"), int)
+    # YAML 1.1 leaves 1e-3 a string; the command line means the float
+    assert parse_scalar("1e-3") == 0.001 and parse_scalar("2.5") == 2.5
+    assert parse_scalar("false") is False and parse_scalar("null") is None
+    assert parse_scalar("otsu") == "otsu" and parse_scalar("[1, 2]") == [1, 2]
+    assert parse_option(" update_interval = 7") == ("update_interval", 7)
+    with pytest.raises(ConfigError, match="expected KEY=VALUE"):
+        parse_option("no-equals-sign")
+
+
+def test_list_values_take_the_comma_form() -> None:
+    from tirdtrack.config import coerce_value
+
+    assert coerce_value("0.3,0.6", tuple[float, ...], "x") == (0.3, 0.6)
+    assert coerce_value("[0.3, 0.6]", tuple[float, ...], "x") == (0.3, 0.6)
+    assert coerce_value("0.5", tuple[float, ...], "x") == (0.5,)
+    assert coerce_value("", tuple[float, ...], "x") == ()
+    with pytest.raises(ConfigError, match=r"x\[1\]: expected a float, got 'b'"):
+        coerce_value("0.3,b", tuple[float, ...], "x")
+
+
+def test_merge_config_layers_lowest_first() -> None:
+    from tirdtrack.config import TrackConfig, merge_config, resolve_track_config
+
+    carried = {"lost_threshold": 0.1, "depth_window_m": 1.0}
+    cfg = resolve_track_config(carried, {"lost_threshold": "0.2"}, None)
+    assert cfg == TrackConfig(lost_threshold=0.2, depth_window_m=1.0)
+    # a whole config replaces every lower layer (an experiment's resolved track section)
+    assert merge_config(TrackConfig, carried, TrackConfig(update_interval=5)) == TrackConfig(
+        update_interval=5
+    )
+    with pytest.raises(ConfigError, match="cli: unknown key 'windw'; did you mean 'window'"):
+        resolve_track_config({"windw": True}, where="cli")
+    with pytest.raises(ConfigError, match="rgb_source must be 'rgb' or 'tir'"):
+        resolve_track_config({"rgb_source": "depth"})

@@ -29,8 +29,13 @@ def test_dict_round_trip_and_unknown_keys() -> None:
     data = model_config_to_dict(cfg)
     assert data["modalities"] == ["rgb", "depth"] and data["backbone"]["trainable"] == ["all"]
     assert model_config_from_dict(data) == cfg
-    with pytest.raises(ValueError, match=r"model\.head: unknown keys \['chanels'\]"):
+    with pytest.raises(ValueError, match=r"model\.head: unknown key 'chanels'; did you mean 'ch"):
         model_config_from_dict({"head": {"chanels": 8}})
+    # the one typed coercion: JSON/YAML strings and lists become the annotated types
+    typed = model_config_from_dict({"search_size": "128", "modalities": ["tir"]})
+    assert typed.search_size == 128 and typed.modalities == ("tir",)
+    with pytest.raises(ValueError, match=r"model\.search_size: expected an int"):
+        model_config_from_dict({"search_size": "big"})
 
 
 @pytest.mark.parametrize(

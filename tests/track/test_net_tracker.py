@@ -185,7 +185,7 @@ def test_registry_errors(tmp_path: Path) -> None:
         build_tracker(TrackerSpec("net", path, options={"depth_window_m": "abc"}))
     with pytest.raises(ValueError, match=r"window_influence must be in \[0, 1\]"):
         build_tracker(TrackerSpec("net", path, options={"window_influence": 3}))
-    with pytest.raises(ValueError, match="bad options"):
+    with pytest.raises(ValueError, match="tracker options: unknown key 'bogus'"):
         build_tracker(TrackerSpec("net", path, options={"bogus": 1}))
     tracker = build_tracker(
         TrackerSpec("net", path, options={"depth_window_m": 2, "rgb_source": "rgb"})
@@ -400,15 +400,27 @@ def test_depth_window_reuses_the_depth_streams_crop_and_gets_the_same_weights() 
     assert float(fresh.min()) >= DEPTH_WINDOW_FLOOR and float(fresh.max()) <= 1.0
 
 
-def test_every_track_config_field_is_a_net_tracker_argument() -> None:
+def test_net_tracker_settings_come_from_one_track_config() -> None:
     import dataclasses
-    import inspect
 
-    params = inspect.signature(NetTracker.__init__).parameters
-    opts = track_options(TrackConfig())
+    torch.manual_seed(0)
+    cfg = tiny_config(num_templates=1)
+    net = build_model(cfg)
+    # keywords and a TrackConfig are the same settings: keywords override the config's fields
+    base = TrackConfig(update_interval=7, lost_threshold=0.2, widen_factor=1.5)
+    tracker = NetTracker(net, cfg.encoding, "cpu", base, lost_threshold=0.05)
+    assert tracker.config == dataclasses.replace(base, lost_threshold=0.05)
+    assert (tracker.update_interval, tracker.lost_threshold, tracker.widen_factor) == (7, 0.05, 1.5)
+    # every field reaches the tracker by name (the option map the registry and CLI use)
+    opts = track_options(TrackConfig(depth_window_m=0.5, rgb_source="tir"))
     assert set(opts) == {f.name for f in dataclasses.fields(TrackConfig)}
-    assert set(opts) <= set(params)
-    assert all(params[k].default == v for k, v in opts.items())
+    assert NetTracker(net, cfg.encoding, "cpu", **opts).config == TrackConfig(
+        depth_window_m=0.5, rgb_source="tir"
+    )
+    # raw command-line strings are coerced by the annotations; unknown names are rejected
+    assert NetTracker(net, cfg.encoding, update_interval="25").update_interval == 25
+    with pytest.raises(ValueError, match="net tracker: unknown key 'lost_treshold'; did you mean"):
+        NetTracker(net, cfg.encoding, lost_treshold=0.1)
 
 
 def test_a_depth_map_of_another_size_stops_with_the_frame_and_both_shapes() -> None:

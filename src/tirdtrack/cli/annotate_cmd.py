@@ -20,7 +20,7 @@ log = logging.getLogger(__name__)
 def add_parser(
     subparsers: argparse._SubParsersAction, name: str, help_text: str
 ) -> argparse.ArgumentParser:
-    from .track_cmd import _option
+    from .options import key_value
 
     p = subparsers.add_parser(
         name,
@@ -56,7 +56,7 @@ def add_parser(
     p.add_argument("--device", default="cpu", help="torch device, e.g. cuda:0 (default cpu)")
     p.add_argument(
         "--opt",
-        type=_option,
+        type=key_value,
         action="append",
         default=[],
         metavar="KEY=VALUE",

@@ -12,7 +12,7 @@ import argparse
 from pathlib import Path
 
 from .convert_cmd import _box
-from .track_cmd import _option
+from .options import key_value
 
 
 def _pair(text: str) -> tuple[float, float]:
@@ -46,7 +46,7 @@ def add_parser(
     )
     p.add_argument(
         "--opt",
-        type=_option,
+        type=key_value,
         action="append",
         default=[],
         metavar="KEY=VALUE",

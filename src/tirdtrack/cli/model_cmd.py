@@ -196,14 +196,13 @@ def _track_with_overrides(track: dict | None, overrides: list[str], source: Path
     """The run's ``track`` section with ``track.KEY=VALUE`` overrides, checked by the schema."""
     if not overrides:
         return track
-    from tirdtrack.config import TrackConfig, config_from_dict, config_to_dict
-    from tirdtrack.config.loader import ConfigError, apply_overrides
+    from tirdtrack.config import ConfigError, config_to_dict, parse_override, resolve_track_config
 
-    keys = []
+    given: dict[str, str] = {}
     for text in overrides:
-        if not text.startswith("track."):
+        path, raw = parse_override(text)
+        if len(path) != 2 or path[0] != "track":
             raise ConfigError(f"model export --set {text!r}: only track.KEY=VALUE is exported")
-        keys.append(text.removeprefix("track."))
-    base = config_to_dict(config_from_dict(TrackConfig, track or {}, f"{source} (track config)"))
-    merged = apply_overrides(TrackConfig, base, keys)
-    return config_to_dict(config_from_dict(TrackConfig, merged, "model export --set"))
+        given[path[1]] = raw
+    carried = resolve_track_config(track, where=f"{source} (track config)")
+    return config_to_dict(resolve_track_config(carried, given, where="model export --set"))

@@ -10,23 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-
-def _option(text: str) -> tuple[str, object]:
-    key, sep, raw = text.partition("=")
-    if not sep or not key.strip():
-        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
-    value: object = raw
-    low = raw.strip().lower()
-    if low in ("true", "false"):
-        value = low == "true"
-    else:
-        for cast in (int, float):
-            try:
-                value = cast(raw)
-                break
-            except ValueError:
-                continue
-    return key.strip(), value
+from .options import key_value
 
 
 def add_parser(
@@ -63,7 +47,7 @@ def add_parser(
     )
     p.add_argument(
         "--opt",
-        type=_option,
+        type=key_value,
         action="append",
         default=[],
         metavar="KEY=VALUE",
@@ -105,17 +89,18 @@ def run(args: argparse.Namespace) -> int:
         raise FileNotFoundError(f"{args.model}: checkpoint not found")
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
-    options: dict[str, object] = {}
+    options: dict[str, object] = dict(args.opt)
     if args.config is not None:
         if name != "net":
             raise ValueError(f"--config sets the net tracker; --tracker {name} takes --opt")
-        from tirdtrack.config import load_config
+        from tirdtrack.config import load_config, resolve_track_config
         from tirdtrack.track.registry import track_options
 
-        options.update(track_options(load_config(args.config, args.overrides).track))
+        # the config's track section (whole) over the model's carried settings, --opt over it
+        track = load_config(args.config, args.overrides).track
+        options = track_options(resolve_track_config(track, options, where="--opt"))
     elif args.overrides:
         raise ValueError("--set needs --config EXP.yaml")
-    options.update(dict(args.opt))
     spec = TrackerSpec(name, args.model, args.device, options)
     sequences = open_path(args.dataset)
     summary = run_dataset(

@@ -13,7 +13,10 @@ from .loader import (
     dump_config,
     load_config,
     load_yaml_tree,
+    merge_config,
+    parse_option,
     parse_override,
+    parse_scalar,
 )
 from .model import ModelConfig
 from .schema import (
@@ -25,6 +28,7 @@ from .schema import (
     JitterConfig,
     TrackConfig,
     TrainConfig,
+    resolve_track_config,
 )
 
 __all__ = [
@@ -45,5 +49,9 @@ __all__ = [
     "dump_config",
     "load_config",
     "load_yaml_tree",
+    "merge_config",
+    "parse_option",
     "parse_override",
+    "parse_scalar",
+    "resolve_track_config",
 ]

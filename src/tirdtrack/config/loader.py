@@ -33,7 +33,10 @@ __all__ = [
     "dump_config",
     "load_config",
     "load_yaml_tree",
+    "merge_config",
+    "parse_option",
     "parse_override",
+    "parse_scalar",
 ]
 
 T = TypeVar("T")
@@ -231,7 +234,11 @@ def coerce_value(value: Any, annotation: Any, where: str) -> Any:
 
     if origin in (tuple, list):
         if isinstance(value, str):
-            value = _parse_yaml_scalar(value, where)
+            text = value
+            value = _parse_yaml_scalar(text, where)
+            if not isinstance(value, list):
+                # the command line's short form: ``0.5,0.75`` (or one bare item, or empty)
+                value = [part.strip() for part in text.split(",") if part.strip()]
         if not isinstance(value, (list, tuple)):
             raise ConfigError(f"{where}: expected a list, got {value!r}")
         if origin is tuple and args and not (len(args) == 2 and args[1] is Ellipsis):
@@ -304,6 +311,61 @@ def coerce_value(value: Any, annotation: Any, where: str) -> Any:
     raise ConfigError(f"{where}: unsupported annotation {annotation!r}")
 
 
+def parse_scalar(text: str) -> Any:
+    """An untyped command-line value read as YAML: ``25`` → int, ``true`` → bool, ``null`` →
+    None, ``[1, 2]`` → list, anything else a string; a string that reads as a float (``1e-3``,
+    which YAML 1.1 leaves a string) becomes that float. Typed settings go through
+    :func:`coerce_value` instead, which these values still pass through where a schema exists."""
+    if not text.strip():
+        return text
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return value
+    return value
+
+
+def parse_option(text: str, flag: str = "--opt") -> tuple[str, Any]:
+    """``"key=value"`` → ``("key", parse_scalar("value"))``; the value of options whose
+    receiver has no schema (baseline trackers, live outputs).
+
+    Raises:
+        ConfigError: no ``=`` or an empty key, naming ``flag`` and the text.
+    """
+    key, sep, raw = text.partition("=")
+    if not sep or not key.strip():
+        raise ConfigError(f"{flag} {text!r}: expected KEY=VALUE")
+    return key.strip(), parse_scalar(raw)
+
+
+def merge_config(cls: type[T], *layers: Any, where: str = "") -> T:
+    """The one settings merge: ``cls`` defaults < ``layers[0]`` < ``layers[1]`` < ….
+
+    Each layer is ``None`` (skipped), an instance of ``cls`` (it replaces everything before
+    it: a resolved config states every field) or a partial mapping of field → value (raw
+    strings from the command line, YAML or JSON values), coerced by the annotations.
+
+    Raises:
+        ConfigError: an unknown key (with the nearest names) or a bad value, prefixed ``where``.
+    """
+    data: dict[str, Any] = {}
+    for layer in layers:
+        if layer is None:
+            continue
+        if isinstance(layer, cls):
+            data = config_to_dict(layer)
+        elif isinstance(layer, Mapping):
+            data.update(layer)
+        else:
+            raise ConfigError(f"{where or cls.__name__}: cannot merge {type(layer).__name__}")
+    return config_from_dict(cls, data, where)
+
+
 def _parse_yaml_scalar(text: str, where: str) -> Any:
     try:
         return yaml.safe_load(text)
@@ -335,11 +397,13 @@ def config_from_dict(cls: type[T], data: Mapping[str, Any], source: str = "") ->
     Missing keys take the dataclass defaults; values are coerced by annotation. ``source`` (a file
     name) prefixes error messages.
     """
-    where = f"{source}: " if source else ""
     try:
         return _build(cls, data, "")
     except ConfigError as exc:
-        raise ConfigError(f"{where}{exc}") from exc
+        if not source:
+            raise
+        text = str(exc)
+        raise ConfigError(f"{source}{text if text.startswith(':') else ': ' + text}") from exc
 
 
 def config_to_dict(cfg: Any) -> Any:

@@ -10,12 +10,13 @@ single-stream and RGB-D baselines) is a delta over these in ``configs/models/*.y
 from __future__ import annotations
 
 import dataclasses
-import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 from tirdtrack.core.modality import InputEncoding
+
+from .loader import _build
 
 __all__ = [
     "BACKBONES",
@@ -173,25 +174,8 @@ def model_config_to_dict(cfg: ModelConfig) -> dict[str, Any]:
 
 def model_config_from_dict(data: Mapping[str, Any], where: str = "model") -> ModelConfig:
     """Inverse of ``model_config_to_dict``; missing keys take defaults, unknown keys raise
-    ``ValueError`` naming the key path (e.g. ``model.transformer.d_modle``)."""
-    return _from_dict(ModelConfig, data, where)
-
-
-def _from_dict(cls: type, data: Mapping[str, Any], where: str) -> Any:
+    ``ValueError`` naming the key path (e.g. ``model.transformer.d_modle``). Values go through
+    the one typed coercion of :mod:`tirdtrack.config.loader`, as YAML files and ``--set`` do."""
     if not isinstance(data, Mapping):
         raise ValueError(f"{where}: expected a mapping, got {type(data).__name__}")
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    hints = typing.get_type_hints(cls)
-    unknown = sorted(set(data) - set(fields))
-    if unknown:
-        raise ValueError(f"{where}: unknown keys {unknown}; valid keys: {sorted(fields)}")
-    kwargs: dict[str, Any] = {}
-    for name, value in data.items():
-        hint = hints[name]
-        if isinstance(hint, type) and dataclasses.is_dataclass(hint):
-            kwargs[name] = _from_dict(hint, value, f"{where}.{name}")
-        elif typing.get_origin(hint) is tuple:
-            kwargs[name] = tuple(value)
-        else:
-            kwargs[name] = value
-    return cls(**kwargs)
+    return _build(ModelConfig, data, where)

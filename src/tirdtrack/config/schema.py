@@ -9,9 +9,11 @@ Bump :data:`SCHEMA_VERSION` when a field changes meaning; old files then fail lo
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
+from .loader import merge_config
 from .model import ModelConfig
 
 __all__ = [
@@ -23,6 +25,7 @@ __all__ = [
     "JitterConfig",
     "TrackConfig",
     "TrainConfig",
+    "resolve_track_config",
 ]
 
 SCHEMA_VERSION = 1
@@ -217,6 +220,12 @@ class TrackConfig:
             cell by the share of its LiDAR returns within this many metres of it (floor 0.3), a
             depth prior beside the Hanning one against same-temperature people crossing; 0 =
             off. Needs depth frames and a camera.
+        rgb_source: where an RGB stream's image comes from: ``"rgb"`` (the frame's visible
+            image) or ``"tir"`` (the thermal frame as 8-bit grey in all three channels, as the
+            paper ran its RGB-D baselines on TIR-D data; ``core.modality.tir_as_rgb8``).
+
+    This is the only definition of the tracker's settings: ``NetTracker`` reads them from a
+    ``TrackConfig`` built by :func:`resolve_track_config`, which every entry point uses.
     """
 
     update_interval: int = 200
@@ -228,14 +237,31 @@ class TrackConfig:
     window: bool = True
     window_influence: float = 1.0
     depth_window_m: float = 0.0
+    rgb_source: str = "rgb"
 
     def __post_init__(self) -> None:
+        if self.rgb_source not in ("rgb", "tir"):
+            raise ValueError(f"track.rgb_source must be 'rgb' or 'tir', got {self.rgb_source!r}")
         if not self.depth_window_m >= 0.0:
             raise ValueError(f"track.depth_window_m must be >= 0, got {self.depth_window_m}")
         if not 0.0 <= self.window_influence <= 1.0:
             raise ValueError(
                 f"track.window_influence must be in [0, 1], got {self.window_influence}"
             )
+
+
+def resolve_track_config(
+    *layers: TrackConfig | Mapping[str, Any] | None, where: str = ""
+) -> TrackConfig:
+    """The tracker settings, from lowest to highest priority: ``TrackConfig`` defaults < the
+    settings a model carries (its checkpoint's ``track`` section, an export's track config) <
+    an experiment config's ``track`` section < the user's options (``--opt``, ``--set``).
+
+    Each layer is ``None``, a whole ``TrackConfig`` (it replaces all lower layers) or a partial
+    mapping (raw command-line strings allowed; coerced by the annotations, unknown keys
+    rejected with the nearest names). ``where`` prefixes error messages.
+    """
+    return merge_config(TrackConfig, *layers, where=where)
 
 
 @dataclass(frozen=True)

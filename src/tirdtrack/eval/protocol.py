@@ -10,10 +10,13 @@ the rules that produced it. The defaults follow the toolkit each metric is usual
 
 from __future__ import annotations
 
+import typing
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
+
+from tirdtrack.config.loader import coerce_value
 
 from .overlap import IOU_KINDS
 
@@ -136,14 +139,16 @@ DEFAULT_PROTOCOL = Protocol()
 
 
 def protocol_with_overrides(base: Protocol, items: list[str]) -> Protocol:
-    """Apply ``key=value`` overrides (``--set`` on the command line), typed by the field's default.
+    """Apply ``key=value`` overrides (``--set`` on the command line), typed by the field's
+    annotation through the one settings coercion (:func:`tirdtrack.config.coerce_value`).
 
     Booleans accept ``true/false/1/0/yes/no``; tuple fields take comma-separated numbers.
 
     Raises:
         ValueError: an unknown key (the valid ones are listed) or a value of the wrong type.
     """
-    by_name = {f.name: f for f in fields(Protocol)}
+    hints = typing.get_type_hints(Protocol)
+    by_name = {f.name for f in fields(Protocol)}
     changes: dict[str, Any] = {}
     for item in items:
         key, sep, raw = item.partition("=")
@@ -153,22 +158,5 @@ def protocol_with_overrides(base: Protocol, items: list[str]) -> Protocol:
                 f"protocol override {item!r}: expected key=value with key one of "
                 f"{', '.join(sorted(by_name))}"
             )
-        current = getattr(base, key)
-        try:
-            if isinstance(current, bool):
-                low = raw.strip().lower()
-                if low not in ("true", "false", "1", "0", "yes", "no"):
-                    raise ValueError(raw)
-                value: object = low in ("true", "1", "yes")
-            elif isinstance(current, int):
-                value = int(raw)
-            elif isinstance(current, tuple):
-                value = tuple(float(v) for v in raw.split(",") if v.strip())
-            else:
-                value = raw.strip()
-        except ValueError:
-            raise ValueError(
-                f"protocol override {item!r}: {raw!r} is not a valid {type(current).__name__}"
-            ) from None
-        changes[key] = value
+        changes[key] = coerce_value(raw.strip(), hints[key], f"protocol override {item!r}")
     return replace(base, **changes)

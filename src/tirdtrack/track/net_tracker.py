@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from tirdtrack.config.schema import TrackConfig, resolve_track_config
 from tirdtrack.core.crop import (
     CropParams,
     box_from_crop,
@@ -64,24 +65,14 @@ class NetTracker(Tracker):
             ``net.train()`` again afterwards.
         encoding: the model config's input encoding (``ModelConfig.encoding``).
         device: where the network runs (``"cpu"``, ``"cuda:0"``, a ``torch.device``); injected.
-        update_interval: frames between dynamic-template updates (STARK-ST 200; 0 = never). Only
-            used when the network has more than one template slot.
-        update_threshold: minimum presence score for a template update (STARK-ST 0.5).
-        lost_threshold: below this score the target counts as lost.
-        widen_factor: search-factor multiplier per consecutive lost frame (1 = no widening).
-        max_search_factor: cap on the widened search factor.
-        clip_margin_px: STARK ``clip_box`` margin.
-        window: centre-head networks only: weight the heat map with a Hanning window before
-            its maximum is taken (OSTrack's motion prior: of two equal peaks, the one nearer the
-            previous position wins). The reported score stays the unweighted peak.
-        window_influence: the share of the window in the weights, ``(1 - w) + w * hann``
-            (1 = the full window, 0 = a flat one); in [0, 1].
-        depth_window_m: centre-head networks only: weight the heat map by how much of each
-            cell's depth lies within this many metres of the followed target depth (see the
-            module text); 0 = off. Needs depth in the frames and a camera in the sequence meta.
-        rgb_source: where an RGB stream's image comes from: ``"rgb"`` (the frame's visible
-            image) or ``"tir"`` (the thermal frame as 8-bit grey in all three channels, as the
-            paper ran its RGB-D baselines on TIR-D data; ``core.modality.tir_as_rgb8``).
+        config: the tracker settings (:class:`~tirdtrack.config.TrackConfig`, their one
+            definition and documentation); default: its defaults.
+        **settings: single ``TrackConfig`` fields over ``config`` (``lost_threshold=0.0``),
+            merged and checked by :func:`~tirdtrack.config.resolve_track_config`.
+
+    The window (Hanning) and depth-window priors apply to networks whose output has a score
+    map (centre-head networks) only; ``update_interval`` only to networks with more than one
+    template slot.
     """
 
     name = "net"
@@ -91,45 +82,33 @@ class NetTracker(Tracker):
         net: Any,
         encoding: InputEncoding,
         device: str | torch.device = "cpu",
-        update_interval: int = 200,
-        update_threshold: float = 0.5,
-        lost_threshold: float = 0.3,
-        widen_factor: float = 1.0,
-        max_search_factor: float = 8.0,
-        clip_margin_px: float = 10.0,
-        window: bool = True,
-        window_influence: float = 1.0,
-        depth_window_m: float = 0.0,
-        rgb_source: str = "rgb",
+        config: TrackConfig | None = None,
+        **settings: Any,
     ) -> None:
         super().__init__()
+        cfg = resolve_track_config(config, settings, where="net tracker")
+        #: the resolved settings this tracker runs with
+        self.config = cfg
         self.device = torch.device(device)
         self.net = net.to(self.device).eval()
         self.encoding = encoding
-        if rgb_source not in ("rgb", "tir"):
-            raise ValueError(f"net tracker: rgb_source must be 'rgb' or 'tir', got {rgb_source!r}")
         #: network modality → the frame modality its image is read from
-        self._sources = {m: rgb_source if m == "rgb" else m for m in net.modalities}
+        self._sources = {m: cfg.rgb_source if m == "rgb" else m for m in net.modalities}
         self.modalities = tuple(dict.fromkeys(self._sources.values()))
-        self.update_interval = int(update_interval)
-        self.update_threshold = float(update_threshold)
-        self.lost_threshold = float(lost_threshold)
-        self.widen_factor = float(widen_factor)
-        self.max_search_factor = float(max(max_search_factor, net.search_factor))
-        self.clip_margin_px = float(clip_margin_px)
-        if not 0.0 <= float(window_influence) <= 1.0:
-            raise ValueError(
-                f"net tracker: window_influence must be in [0, 1], got {window_influence}"
-            )
+        self.update_interval = cfg.update_interval
+        self.update_threshold = cfg.update_threshold
+        self.lost_threshold = cfg.lost_threshold
+        self.widen_factor = cfg.widen_factor
+        self.max_search_factor = float(max(cfg.max_search_factor, net.search_factor))
+        self.clip_margin_px = cfg.clip_margin_px
+        window_influence = cfg.window_influence
         side = int(net.search_size) // 16
         hann = torch.hann_window(side + 2, periodic=False, dtype=torch.float32)[1:-1]
         weights = (1.0 - window_influence) + window_influence * (hann[:, None] * hann[None, :])
         self._center_head = bool(getattr(net, "has_center_head", False))
-        use_window = window and window_influence > 0 and self._center_head
+        use_window = cfg.window and window_influence > 0 and self._center_head
         self._window = weights.to(self.device) if use_window else None
-        if not float(depth_window_m) >= 0.0:
-            raise ValueError(f"net tracker: depth_window_m must be >= 0, got {depth_window_m}")
-        self.depth_window_m = float(depth_window_m)
+        self.depth_window_m = cfg.depth_window_m
         #: followed target depth (m, body centre) and frames since it was last confirmed
         self._target_depth: float | None = None
         self._depth_age = 0

@@ -259,24 +259,23 @@ def record_feeds(
     over all frames. ``track_options`` are ``NetTracker`` keyword options
     (default: the export's carried track config).
     """
-    from tirdtrack.config import TrackConfig, config_from_dict
+    from tirdtrack.config import resolve_track_config
 
     from .net_tracker import NetTracker
-    from .registry import track_options as options_of
     from .runner import track_sequence
 
     net, cfg, saved = load_onnx_model(path)
-    opts = dict(track_options) if track_options is not None else None
-    if opts is None:
-        tcfg = config_from_dict(TrackConfig, saved or {}, f"{path} (track config)")
-        opts = options_of(tcfg)
+    if track_options is None:
+        tcfg = resolve_track_config(saved, where=f"{path} (track config)")
+    else:
+        tcfg = resolve_track_config(track_options, where="track options")
     feeds: dict[str, list[dict[str, np.ndarray]]] = {"template": [], "search": []}
 
     def keep(name: str, feed: dict[str, np.ndarray]) -> None:
         feeds[name].append({k: v.copy() for k, v in feed.items()})
 
     net.on_feed = keep
-    tracker = NetTracker(net, cfg.encoding, "cpu", **opts)
+    tracker = NetTracker(net, cfg.encoding, "cpu", tcfg)
     for seq in sequences:
         track_sequence(tracker, seq)
     net.on_feed = None

@@ -31,8 +31,8 @@ class TrackerSpec:
 
 
 def track_options(track_cfg: Any) -> dict[str, Any]:
-    """The ``NetTracker`` keyword options a :class:`~tirdtrack.config.TrackConfig` sets: every
-    field of the section (each is a ``NetTracker`` argument of the same name)."""
+    """The ``net`` tracker options a :class:`~tirdtrack.config.TrackConfig` sets: every field of
+    the section, by name (what a :class:`TrackerSpec` carries to a worker process)."""
     return {f.name: getattr(track_cfg, f.name) for f in fields(track_cfg)}
 
 
@@ -66,47 +66,40 @@ def _net(spec: TrackerSpec) -> Tracker:
     path = Path(spec.checkpoint)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: checkpoint not found")
-    from tirdtrack.config import TrackConfig, config_from_dict
+    from tirdtrack.config import resolve_track_config
     from tirdtrack.models import load_checkpoint, load_safetensors
     from tirdtrack.models.checkpoint import read_checkpoint
 
     from .net_tracker import NetTracker
 
-    # tracker settings: TrackConfig defaults < the checkpoint's resolved experiment config (its
-    # ``track`` section, when training saved one) < the spec's options (--config, --opt)
-    track_cfg = TrackConfig()
+    # the settings the model carries: a checkpoint's resolved experiment config (its ``track``
+    # section, when training saved one) or an export's track config
+    carried: Mapping[str, Any] | None = None
     device = spec.device
     if path.suffix == ".onnx":  # an ONNX export: both graphs, model and track config
         from .onnx_backend import load_onnx_model
 
         threads = spec.options.get("threads")
-        net, cfg, saved = load_onnx_model(path, spec.device, threads)
-        if saved is not None:
-            track_cfg = config_from_dict(TrackConfig, saved, f"{path} (track config)")
+        net, cfg, carried = load_onnx_model(path, spec.device, threads)
         # the session holds the provider; the tracker's own tensors stay on the CPU
         device = "cpu"
     elif path.suffix == ".safetensors":  # an exported model: weights, model and track config
         from tirdtrack.models.checkpoint import safetensors_track_config
 
         net, cfg = load_safetensors(path)
-        saved = safetensors_track_config(path)
-        if saved is not None:
-            track_cfg = config_from_dict(TrackConfig, saved, f"{path} (track config)")
+        carried = safetensors_track_config(path)
     else:
         full = read_checkpoint(path).get("config")
         if isinstance(full, Mapping) and isinstance(full.get("track"), Mapping):
-            track_cfg = config_from_dict(TrackConfig, full["track"], f"{path} (track config)")
+            carried = full["track"]
         net, cfg = load_checkpoint(path)
-    # options that are TrackConfig fields go through the schema (typed, range-checked, named in
-    # the message); the others (e.g. rgb_source) go to the constructor as they are
-    fields_ = {f.name for f in fields(TrackConfig)}
-    given = {k: v for k, v in spec.options.items() if k in fields_}
+    track_cfg = resolve_track_config(carried, where=f"{path} (track config)")
+    # the spec's options (--config, --opt) over the carried settings; ``threads`` is the ONNX
+    # session's, consumed above
+    given = {k: v for k, v in spec.options.items() if k != "threads"}
     if given:
-        merged = {**track_options(track_cfg), **given}
-        track_cfg = config_from_dict(TrackConfig, merged, "tracker options")
-    opts = track_options(track_cfg)
-    opts.update({k: v for k, v in spec.options.items() if k not in fields_ and k != "threads"})
-    return NetTracker(net, cfg.encoding, device, **opts)
+        track_cfg = resolve_track_config(track_cfg, given, where="tracker options")
+    return NetTracker(net, cfg.encoding, device, track_cfg)
 
 
 #: tracker name → builder; ``net`` is the learned tracker (needs ``--model``).

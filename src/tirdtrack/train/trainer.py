@@ -435,7 +435,6 @@ class Trainer:
         """
         from tirdtrack.eval.metrics import SequenceRun, ao_ious
         from tirdtrack.track.net_tracker import NetTracker
-        from tirdtrack.track.registry import track_options
         from tirdtrack.track.runner import track_sequence
 
         seqs = self.val_sequences
@@ -443,9 +442,8 @@ class Trainer:
             seqs = seqs[: self.tcfg.val_ao_sequences]
         if not seqs:
             return {}
-        tracker = NetTracker(
-            self.model, self.cfg.model.encoding, self.device, **track_options(self.cfg.track)
-        )
+        # the experiment's track section, resolved as every other entry point does
+        tracker = NetTracker(self.model, self.cfg.model.encoding, self.device, self.cfg.track)
         total, count, hits = 0.0, 0.0, 0.0
         for seq in seqs[self.dist.rank :: self.dist.world_size]:
             res = track_sequence(tracker, seq)
