@@ -26,6 +26,7 @@ from tirdtrack.core.sequence import SequenceMeta, TirEncoding
 from tirdtrack.io.dataset import open_sequence
 from tirdtrack.io.results import write_results
 from tirdtrack.io.sequence_folder import write_sequence
+from tirdtrack.models.output import SearchOutput
 from tirdtrack.track.baselines import HotBlob
 from tirdtrack.track.net_tracker import NetTracker
 from tirdtrack.track.runner import track_sequence
@@ -43,6 +44,8 @@ class StubNet(torch.nn.Module):
         self.template_size, self.search_size = template_size, search_size
         self.template_factor, self.search_factor = 2.0, 5.0
         self.num_templates = 2
+        self.stride, self.feature_size = 16, search_size // 16
+        self.dynamic_slot: int | None = 1
 
     def encode_template(self, template, mask=None):
         return SimpleNamespace(tokens=(template,))
@@ -50,18 +53,25 @@ class StubNet(torch.nn.Module):
     def update_template(self, cache, slot, template, mask=None):
         return cache
 
-    def forward_search(self, cache, search, mask=None):
-        return {"boxes": torch.tensor([[0.5, 0.5, 0.2, 0.4]]), "score_logits": torch.tensor([3.0])}
+    def search(self, cache, search, mask=None):
+        box = torch.tensor([[0.4, 0.3, 0.6, 0.7]])
+        return SearchOutput(boxes_xyxy=box, score_logits=torch.tensor([3.0]))
 
 
 class StubCenterNet(StubNet):
-    """A centre-head stub: takes the tracker's window (Hanning × depth) like the real head."""
+    """A centre-head stub: a flat heat map, so the tracker builds and applies its windows."""
 
-    has_center_head = True
-    num_templates = 1
+    def __init__(self, template_size: int, search_size: int) -> None:
+        super().__init__(template_size, search_size)
+        self.num_templates, self.dynamic_slot = 1, None
 
-    def forward_search(self, cache, search, mask=None, window=None):
-        return super().forward_search(cache, search, mask)
+    def search(self, cache, search, mask=None):
+        side = self.feature_size
+        return SearchOutput(
+            center_logits=torch.zeros(1, side, side),
+            size_map=torch.full((1, 2, side, side), 0.2),
+            offset_map=torch.full((1, 2, side, side), 0.5),
+        )
 
 
 def make_sequence(root: Path, n: int) -> Path:

@@ -15,16 +15,22 @@ def _peak(h: int, w: int, r: int, c: int) -> torch.Tensor:
 
 
 def test_soft_argmax_is_index_times_stride_over_size() -> None:
-    head = CornerHead(8, 8)
+    head = CornerHead(8, 8, stride=16)
     x, y = head._soft_argmax(_peak(20, 20, 3, 7))
     # STARK: coord = index · 16 px with no half-cell offset (stark.md §1.6, §8.1), then / 320.
     assert abs(x.item() - 7 * 16) < 1e-4 and abs(y.item() - 3 * 16) < 1e-4
-    lite = CornerHead(8, 8, offset=0.5)
+    lite = CornerHead(8, 8, offset=0.5, stride=16)
     x, y = lite._soft_argmax(_peak(20, 20, 3, 7))
     assert abs(x.item() - 7.5 * 16) < 1e-4 and abs(y.item() - 3.5 * 16) < 1e-4
     # Uniform map: mean of 0..19 × 16 = 152 px = 0.475 of the 320 px crop.
     x, _ = head._soft_argmax(torch.zeros(1, 1, 20, 20))
     assert abs(x.item() - 152.0) < 1e-4
+    # the normalised corners do not depend on the stride, to the last bit
+    torch.manual_seed(0)
+    feats = torch.randn(2, 8, 5, 7)
+    a, b = CornerHead(8, 8).eval(), CornerHead(8, 8, stride=16).eval()
+    b.load_state_dict(a.state_dict())
+    assert torch.equal(a(feats), b(feats))
 
 
 def test_corner_head_layout_matches_official_names() -> None:
@@ -76,7 +82,7 @@ def test_soft_argmax_bitwise_equals_the_stark_formulation() -> None:
     )
     prob = score.view(3, 400).softmax(dim=1)
     ref = torch.stack(((coord_x * prob).sum(1), (coord_y * prob).sum(1)), dim=1) / 320
-    head = CornerHead(8, 8)
+    head = CornerHead(8, 8, stride=16)
     x, y = head._soft_argmax(score)
     ours = torch.stack((x, y), dim=1) / torch.tensor([320.0, 320.0])
     assert torch.equal(ours, ref)

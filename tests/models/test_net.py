@@ -161,3 +161,11 @@ def test_cuda_matches_cpu() -> None:
         cpu = net(z, x)
         gpu = net.cuda()({m: t.cuda() for m, t in z.items()}, {m: t.cuda() for m, t in x.items()})
     torch.testing.assert_close(gpu["boxes"].cpu(), cpu["boxes"], atol=1e-4, rtol=1e-4)
+
+
+def test_the_network_exposes_stride_feature_size_and_dynamic_slot() -> None:
+    st = build_model(tiny_config("stark_st50"))
+    assert st.stride == st.streams["rgb"].backbone.stride == 16
+    assert st.feature_size == 64 // 16 and st.dynamic_slot == 1
+    fast = build_model(tiny_config("tird_fast"))
+    assert fast.dynamic_slot is None and fast.feature_size == fast.search_size // fast.stride

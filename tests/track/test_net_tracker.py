@@ -18,7 +18,7 @@ from tirdtrack.core.boxes import xywh_to_cxcywh
 from tirdtrack.core.crop import box_to_crop, crop_params
 from tirdtrack.core.sequence import Frame
 from tirdtrack.models import build_model, save_checkpoint
-from tirdtrack.models.heads import decode_center
+from tirdtrack.models.output import SearchOutput
 from tirdtrack.track.net_tracker import DEPTH_GROWTH_M, DEPTH_WINDOW_FLOOR, NetTracker
 from tirdtrack.track.registry import TrackerSpec, build_tracker, track_options
 from tirdtrack.track.runner import track_sequence
@@ -35,6 +35,7 @@ class OracleNet(torch.nn.Module):
     template_size, search_size = 32, 64
     template_factor, search_factor = 2.0, 4.0
     num_templates = 1
+    stride, feature_size, dynamic_slot = 16, 4, None
 
     def __init__(self) -> None:
         super().__init__()
@@ -44,10 +45,11 @@ class OracleNet(torch.nn.Module):
     def encode_template(self, template, mask=None):
         return SimpleNamespace(template=template)
 
-    def forward_search(self, cache, search, mask=None):
+    def search(self, cache, search, mask=None):
         self.searches.append(search)
-        box = torch.tensor(self.answer, dtype=torch.float32)[None]
-        return {"boxes": box, "score_logits": torch.tensor([4.0])}
+        cx, cy, w, h = self.answer
+        box = torch.tensor([[cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2]], dtype=torch.float32)
+        return SearchOutput(boxes_xyxy=box, score_logits=torch.tensor([4.0]))
 
 
 def test_box_mapped_into_search_crop_and_back_is_unchanged() -> None:
@@ -261,23 +263,19 @@ def test_window_influence_blends_the_hanning_window_with_a_flat_one() -> None:
 
 
 class HeatNet(OracleNet):
-    """A centre-head stand-in: decodes a heat map the test sets with the real ``decode_center``,
-    so the tracker's window (Hanning × depth) decides which peak wins."""
-
-    has_center_head = True
+    """A centre-head stand-in: a heat map the test sets, decoded by the real ``SearchOutput``, so
+    the tracker's window (Hanning × depth) decides which peak wins."""
 
     def __init__(self, heat: np.ndarray) -> None:
         super().__init__()
         self.heat = torch.tensor(heat, dtype=torch.float32)[None]  # (1, 4, 4) probabilities
 
-    def forward_search(self, cache, search, mask=None, window=None):
+    def search(self, cache, search, mask=None):
         side = self.heat.shape[-1]
         logits = torch.logit(self.heat)
         size = torch.full((1, 2, side, side), 0.25)  # a quarter of the crop
         offset = torch.full((1, 2, side, side), 0.5)  # cell centres
-        xyxy, peak = decode_center(logits, size, offset, window)
-        cxcywh = torch.cat([(xyxy[:, :2] + xyxy[:, 2:]) / 2, xyxy[:, 2:] - xyxy[:, :2]], dim=1)
-        return {"boxes": cxcywh, "score_logits": peak}
+        return SearchOutput(center_logits=logits, size_map=size, offset_map=offset)
 
 
 def _two_range_frame() -> Frame:

@@ -87,10 +87,15 @@ def test_centre_head_window_decoded_as_torch_does(tmp_path: Path) -> None:
     mask[:, :, :9] = True  # a padded left border
     window = torch.rand(4, 4, generator=g)
     with torch.inference_mode():
-        ref = net.forward_search(net.encode_template(z), x, mask, window=window)
-    got = onnx_net.forward_search(onnx_net.encode_template(z), x, mask, window=window)
+        ref_out = net.search(net.encode_template(z), x, mask)
+    got_out = onnx_net.search(onnx_net.encode_template(z), x, mask)
+    ref, got = ref_out.as_dict(), got_out.as_dict()
     for key in ("boxes", "boxes_xyxy", "score_logits", "center_logits", "size_map"):
         torch.testing.assert_close(got[key], ref[key], atol=1e-4, rtol=1e-4)
+    # the tracker's window is applied by the one decode, on both backends
+    ref_c, got_c = ref_out.decode(window), got_out.decode(window)
+    torch.testing.assert_close(got_c.boxes_cxcywh_norm, ref_c.boxes_cxcywh_norm, atol=1e-4, rtol=0)
+    torch.testing.assert_close(got_c.scores, ref_c.scores, atol=1e-4, rtol=0)
 
 
 def test_static_calibration_records_the_tracker_feeds(tmp_path: Path) -> None:

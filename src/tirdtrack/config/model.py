@@ -20,6 +20,8 @@ from .loader import _build
 
 __all__ = [
     "BACKBONES",
+    "BACKBONE_STRIDE",
+    "BACKBONE_STRIDES",
     "INPUT_LAYERS",
     "MERGES",
     "BackboneConfig",
@@ -31,7 +33,7 @@ __all__ = [
     "model_config_to_dict",
 ]
 
-#: Backbone trunks ``build_model`` knows (all truncated to stride 16).
+#: Backbone trunks ``build_model`` knows (their strides: ``BACKBONE_STRIDES``).
 BACKBONES = (
     "resnet18",
     "resnet34",
@@ -42,6 +44,11 @@ BACKBONES = (
     "nanotrack",
     "nanotrack_v3",
 )
+#: Output stride of each trunk (input pixels per feature cell): crop sizes must be multiples of
+#: it, and a search crop of ``search_size`` gives a ``search_size / stride`` cells-a-side map.
+#: ``models.Backbone.stride`` and everything downstream read it from here.
+BACKBONE_STRIDE = 16
+BACKBONE_STRIDES: dict[str, int] = dict.fromkeys(BACKBONES, BACKBONE_STRIDE)
 #: How a 1-channel modality (TIR, depth) reaches a 3-channel backbone: the paper's adaptation layer
 #: (3×3 conv, ReLU, 1×1 conv) or plain channel replication (the ablation). RGB is always direct.
 INPUT_LAYERS = ("adapter", "replicate")
@@ -99,7 +106,7 @@ class ModelConfig:
 
     ``modalities`` lists the streams in token order (e.g. ``("tir", "depth")`` gives tokens
     ``[z_T, z_D, x_T, x_D]``); ``num_templates`` = 2 for STARK-ST (initial + dynamic template).
-    Crop sizes must be multiples of the backbone stride (16).
+    Crop sizes must be multiples of the backbone stride (:attr:`stride`).
     """
 
     name: str = "stark_s50"
@@ -116,6 +123,11 @@ class ModelConfig:
     transformer: TransformerConfig = field(default_factory=TransformerConfig)
     head: HeadConfig = field(default_factory=HeadConfig)
     encoding: InputEncoding = field(default_factory=InputEncoding)
+
+    @property
+    def stride(self) -> int:
+        """The backbone's output stride (``BACKBONE_STRIDES``)."""
+        return BACKBONE_STRIDES[self.backbone.name]
 
     def __post_init__(self) -> None:
         bad = [m for m in self.modalities if m not in ("tir", "depth", "rgb")]
@@ -147,8 +159,11 @@ class ModelConfig:
             )
         for key in ("template_size", "search_size"):
             size = getattr(self, key)
-            if size <= 0 or size % 16:
-                raise ValueError(f"model.{key} must be a positive multiple of 16, got {size}")
+            if size <= 0 or size % self.stride:
+                raise ValueError(
+                    f"model.{key} must be a positive multiple of {self.stride} (the "
+                    f"{self.backbone.name} stride), got {size}"
+                )
         if self.num_templates < 1:
             raise ValueError(f"model.num_templates must be >= 1, got {self.num_templates}")
         if self.adapter_hidden < 1 or self.transformer.enc_layers < 0:

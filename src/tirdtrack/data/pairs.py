@@ -25,6 +25,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from tirdtrack.config.model import BACKBONE_STRIDE
 from tirdtrack.config.schema import AugmentConfig, JitterConfig
 from tirdtrack.core.crop import (
     CropParams,
@@ -42,9 +43,6 @@ from .sampler import PairSampler, SampleSpec, sample_rng
 
 __all__ = ["CropGeometry", "PairDataset", "SampleRejectedError"]
 
-#: Backbone stride: a search crop whose feature-resolution mask is all padding carries no content.
-FEATURE_STRIDE = 16
-
 
 class SampleRejectedError(Exception):
     """A drawn sample cannot be used (degenerate crop, crop entirely outside the image)."""
@@ -59,6 +57,9 @@ class CropGeometry:
     template_factor: float = 2.0
     search_factor: float = 5.0
     num_templates: int = 1
+    #: the model's backbone stride: a crop whose feature-resolution mask is all padding carries
+    #: no content
+    stride: int = BACKBONE_STRIDE
 
     @classmethod
     def from_model(cls, net: Any) -> CropGeometry:
@@ -69,6 +70,7 @@ class CropGeometry:
             float(net.template_factor),
             float(net.search_factor),
             int(getattr(net, "num_templates", 1)),
+            int(getattr(net, "stride", BACKBONE_STRIDE)),
         )
 
 
@@ -176,8 +178,9 @@ class PairDataset(Dataset):
         height, width = next(iter(images.values())).shape[:2]
         mask = crop_mask(params, width, height)
         # STARK rejects crops whose padding mask is full at image or feature resolution (the
-        # model downsamples the mask by nearest interpolation, which reads every 16th pixel)
-        if mask.all() or mask[::FEATURE_STRIDE, ::FEATURE_STRIDE].all():
+        # model downsamples the mask by nearest interpolation, which reads every stride-th pixel)
+        step = self.geometry.stride
+        if mask.all() or mask[::step, ::step].all():
             raise SampleRejectedError("crop lies outside the image")
         return _Crop(crop_modalities(images, params), mask, params)
 

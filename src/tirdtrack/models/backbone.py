@@ -20,6 +20,8 @@ import torch
 from torch import nn
 from torchvision import models as tvm
 
+from tirdtrack.config.model import BACKBONE_STRIDES
+
 from .nanotrack import NANOTRACK_TRUNKS, NanoTrackTrunk
 
 __all__ = ["BACKBONE_CHANNELS", "Backbone", "FrozenBatchNorm2d", "build_backbone"]
@@ -81,14 +83,15 @@ class _ResNetBody(nn.Module):
 
 
 class Backbone(nn.Module):
-    """A stride-16 trunk: ``(B, 3, H, W)`` float32 → ``(B, out_channels, H/16, W/16)``."""
+    """A trunk: ``(B, 3, H, W)`` float32 → ``(B, out_channels, H/stride, W/stride)``; ``stride``
+    is the trunk's entry of ``config.model.BACKBONE_STRIDES`` (16 for every trunk here)."""
 
     def __init__(self, body: nn.Module, out_channels: int, name: str) -> None:
         super().__init__()
         self.body = body
         self.out_channels = out_channels
         self.name = name
-        self.stride = 16
+        self.stride = BACKBONE_STRIDES[name]
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.body(x)

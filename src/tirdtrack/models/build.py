@@ -55,7 +55,7 @@ def build_model(cfg: ModelConfig) -> TrackerNet:
         box_head=(
             CenterHead(tcfg.d_model, cfg.head.channels)
             if cfg.head.type == "center"
-            else CornerHead(tcfg.d_model, cfg.head.channels, cfg.head.corner_offset)
+            else CornerHead(tcfg.d_model, cfg.head.channels, cfg.head.corner_offset, cfg.stride)
         ),
         merge=SearchMerge(cfg.head.merge, tcfg.d_model, len(cfg.modalities)),
         score_head=ScoreHead(tcfg.d_model) if cfg.head.score_head else None,

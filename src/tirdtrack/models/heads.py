@@ -27,11 +27,19 @@ def _conv_bn_relu(cin: int, cout: int) -> nn.Sequential:
 
 
 class CornerHead(nn.Module):
-    """``(B, D, H, W)`` search features → ``(B, 4)`` corners ``(x1, y1, x2, y2)`` in [0, 1]."""
+    """``(B, D, H, W)`` search features → ``(B, 4)`` corners ``(x1, y1, x2, y2)`` in [0, 1].
 
-    def __init__(self, in_channels: int = 256, channels: int = 256, offset: float = 0.0) -> None:
+    ``stride``: input pixels per feature cell (the backbone's ``stride``). The normalised corners
+    do not depend on it (for a power of two not even in the last bit); it only gives the
+    intermediate coordinates STARK's pixel units.
+    """
+
+    def __init__(
+        self, in_channels: int = 256, channels: int = 256, offset: float = 0.0, stride: int = 1
+    ) -> None:
         super().__init__()
         self.offset = offset
+        self.stride = stride
         widths = [in_channels, channels, channels // 2, channels // 4, channels // 8]
         for corner in ("tl", "br"):
             for i in range(4):
@@ -49,8 +57,12 @@ class CornerHead(nn.Module):
         prob = score.reshape(batch, height * width).softmax(dim=1)
         # Flattened coordinate vectors in pixels (cell index × stride), summed in the official
         # order so an official checkpoint reproduces the official corners to the last bit.
-        cols = (torch.arange(width, dtype=prob.dtype, device=prob.device) + self.offset) * 16
-        rows = (torch.arange(height, dtype=prob.dtype, device=prob.device) + self.offset) * 16
+        cols = (
+            torch.arange(width, dtype=prob.dtype, device=prob.device) + self.offset
+        ) * self.stride
+        rows = (
+            torch.arange(height, dtype=prob.dtype, device=prob.device) + self.offset
+        ) * self.stride
         coord_x = cols.repeat(height)
         coord_y = rows.repeat_interleave(width)
         return (coord_x * prob).sum(dim=1), (coord_y * prob).sum(dim=1)
@@ -60,10 +72,10 @@ class CornerHead(nn.Module):
         x1, y1 = self._soft_argmax(self._branch(x, "tl"))
         x2, y2 = self._soft_argmax(self._branch(x, "br"))
         corners = torch.stack((x1, y1, x2, y2), dim=1)
-        # Normalise by the crop size (feature size × stride 16), as STARK divides by img_sz.
+        # Normalise by the crop size (feature size × stride), as STARK divides by img_sz.
         scale = (
             torch.tensor([width, height, width, height], dtype=corners.dtype, device=corners.device)
-            * 16
+            * self.stride
         )
         return corners / scale
 

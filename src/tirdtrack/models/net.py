@@ -1,7 +1,8 @@
 """``TrackerNet``: one STARK-style network class for every variant (paper §IV, design.md).
 
 A *stream* per modality — input layer (adaptation layer, channel replication, or nothing for RGB),
-stride-16 backbone, 1×1 projection to ``d_model`` — turns template and search crops into tokens.
+backbone (output stride ``stride``), 1×1 projection to ``d_model`` — turns template and search
+crops into tokens.
 Tokens of all templates and modalities come first, the search tokens last, e.g.
 ``[z_T, z_D, x_T, x_D]``; each carries its sine position plus, with several modalities, a learned
 modality embedding (both added to queries/keys in every layer, as DETR treats positions). The
@@ -27,7 +28,8 @@ from torch import nn
 from tirdtrack.core.modality import IMAGENET_MEAN, IMAGENET_STD
 
 from .backbone import Backbone
-from .heads import CenterHead, CornerHead, ScoreHead, SearchMerge, decode_center
+from .heads import CenterHead, CornerHead, ScoreHead, SearchMerge
+from .output import SearchOutput
 from .position import sine_position_encoding
 from .transformer import Transformer
 
@@ -63,7 +65,8 @@ class ChannelReplicate(nn.Module):
 
 
 class Stream(nn.Module):
-    """Input layer + backbone + 1×1 projection: ``(B, C, H, W)`` → ``(B, D, H/16, W/16)``."""
+    """Input layer + backbone + 1×1 projection: ``(B, C, H, W)`` → ``(B, D, H/s, W/s)``, ``s``
+    the backbone's stride."""
 
     def __init__(self, input_layer: nn.Module, backbone: Backbone, d_model: int) -> None:
         super().__init__()
@@ -91,8 +94,13 @@ class TemplateCache:
 class TrackerNet(nn.Module):
     """Single-/multi-stream STARK tracker network; build it with ``tirdtrack.models.build_model``.
 
-    Attributes: ``modalities``, ``template_size``, ``search_size``, ``template_factor``,
-    ``search_factor``, ``num_templates``, ``has_score_head``, ``in_channels`` (per modality).
+    The interface the tracker relies on (and the ONNX backend offers too): ``modalities``,
+    ``in_channels`` (per modality), ``template_size``, ``search_size``, ``template_factor``,
+    ``search_factor``, ``stride`` (pixels per feature cell), ``feature_size`` (search map
+    cells a side), ``num_templates``, ``dynamic_slot`` (the template slot a tracker may
+    re-encode, ``None`` with one slot), ``encode_template``, ``update_template`` and ``search``
+    (a typed :class:`~tirdtrack.models.output.SearchOutput`). ``forward_search`` / ``forward``
+    give the same outputs as a dict for the loss and the ONNX export.
     """
 
     def __init__(
@@ -138,6 +146,21 @@ class TrackerNet(nn.Module):
     @property
     def has_center_head(self) -> bool:
         return isinstance(self.box_head, CenterHead)
+
+    @property
+    def stride(self) -> int:
+        """Input pixels per feature cell: the backbones' stride (all streams share it)."""
+        return int(self.streams[self.modalities[0]].backbone.stride)
+
+    @property
+    def feature_size(self) -> int:
+        """Cells a side of the search feature map (and of a centre head's heat map)."""
+        return self.search_size // self.stride
+
+    @property
+    def dynamic_slot(self) -> int | None:
+        """STARK-ST's dynamic template slot (slot 0 keeps the first frame), or ``None``."""
+        return 1 if self.num_templates > 1 else None
 
     def _check(self, images: dict[str, torch.Tensor], size: int, what: str) -> None:
         missing = [m for m in self.modalities if m not in images]
@@ -235,28 +258,21 @@ class TrackerNet(nn.Module):
             masks=put(cache.masks, mask),
         )
 
-    def forward_search(
+    def search(
         self,
         cache: TemplateCache,
         search: dict[str, torch.Tensor],
         search_mask: torch.Tensor | None = None,
-        window: torch.Tensor | None = None,
-    ) -> dict[str, torch.Tensor]:
+    ) -> SearchOutput:
         """Track one search crop against cached templates.
 
         Args:
             cache: from ``encode_template``.
             search: per modality ``(B, C, Hs, Ws)`` float32 encoded crops.
             search_mask: ``(B, Hs, Ws)`` bool, True = padded pixel, or ``None`` (no padding).
-            window: centre head only: ``(Hs/16, Ws/16)`` weights on the heat map before its
-                maximum is taken (the tracker's motion prior); ignored by the corner head.
 
         Returns:
-            ``boxes`` ``(B, 4)`` cx, cy, w, h normalised to the search crop; ``boxes_xyxy``
-            ``(B, 4)``; ``score_logits`` ``(B,)`` when the model has a score head, else, with
-            the centre head, the heat map's peak logit. The centre head adds its maps
-            ``center_logits`` ``(B, H, W)``, ``size_map`` and ``offset_map`` ``(B, 2, H, W)``
-            for the loss.
+            the head's outputs; ``decode(window)`` gives boxes and presence scores.
         """
         self._check(search, self.search_size, "search")
         x_tok, x_pos, x_mask = self._tokens(search, search_mask)
@@ -282,7 +298,7 @@ class TrackerNet(nn.Module):
         query = hs[0]  # (B, D): the single target query
         n_search = x_tok.shape[0]
         enc = memory[-n_search:].permute(1, 0, 2)  # (B, M·HW, D), search tokens last
-        side = self.search_size // 16
+        side = self.feature_size
         maps = []
         for part in enc.chunk(len(self.modalities), dim=1):
             # STARK: raw dot-product similarity to the query, no softmax, no scaling.
@@ -290,28 +306,26 @@ class TrackerNet(nn.Module):
             opt = (part * att).transpose(1, 2)
             maps.append(opt.reshape(opt.shape[0], self.d_model, side, side))
         merged = self.merge(maps)
-        extra: dict[str, torch.Tensor] = {}
+        score = self.score_head(query) if self.score_head is not None else None
         if isinstance(self.box_head, CenterHead):
             logits, size, offset = self.box_head(merged)
-            xyxy, peak = decode_center(logits, size, offset, window)
-            extra = {"center_logits": logits, "size_map": size, "offset_map": offset}
-            if self.score_head is None:
-                extra["score_logits"] = peak
-        else:
-            xyxy = self.box_head(merged)
-        cxcywh = torch.stack(
-            (
-                (xyxy[:, 0] + xyxy[:, 2]) / 2,
-                (xyxy[:, 1] + xyxy[:, 3]) / 2,
-                xyxy[:, 2] - xyxy[:, 0],
-                xyxy[:, 3] - xyxy[:, 1],
-            ),
-            dim=1,
-        )
-        out = {"boxes": cxcywh, "boxes_xyxy": xyxy, **extra}
-        if self.score_head is not None:
-            out["score_logits"] = self.score_head(query)
-        return out
+            return SearchOutput(
+                score_logits=score, center_logits=logits, size_map=size, offset_map=offset
+            )
+        return SearchOutput(boxes_xyxy=self.box_head(merged), score_logits=score)
+
+    def forward_search(
+        self,
+        cache: TemplateCache,
+        search: dict[str, torch.Tensor],
+        search_mask: torch.Tensor | None = None,
+    ) -> dict[str, torch.Tensor]:
+        """``search(...).as_dict()``: ``boxes`` ``(B, 4)`` cx, cy, w, h normalised to the search
+        crop; ``boxes_xyxy`` ``(B, 4)``; ``score_logits`` ``(B,)`` when the model has a score
+        head, else, with the centre head, the heat map's peak logit. The centre head adds its
+        maps ``center_logits`` ``(B, H, W)``, ``size_map`` and ``offset_map`` ``(B, 2, H, W)``
+        for the loss."""
+        return self.search(cache, search, search_mask).as_dict()
 
     def forward(
         self,

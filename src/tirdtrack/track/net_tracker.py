@@ -70,9 +70,13 @@ class NetTracker(Tracker):
         **settings: single ``TrackConfig`` fields over ``config`` (``lost_threshold=0.0``),
             merged and checked by :func:`~tirdtrack.config.resolve_track_config`.
 
-    The window (Hanning) and depth-window priors apply to networks whose output has a score
-    map (centre-head networks) only; ``update_interval`` only to networks with more than one
-    template slot.
+    The network is used through its interface only (``models.TrackerNet``'s docstring; the
+    ONNX backend offers the same): crop sizes and factors, ``stride``, ``feature_size``,
+    ``dynamic_slot``, ``encode_template`` / ``update_template`` and ``search``, whose typed
+    output ``decode(window)`` gives boxes and scores. The window (Hanning) and depth-window priors
+    are the tracker's, handed to ``decode``; they act where the output has a score map
+    (``has_score_map``: centre-head networks). ``update_interval`` applies to networks with a
+    ``dynamic_slot``.
     """
 
     name = "net"
@@ -102,11 +106,11 @@ class NetTracker(Tracker):
         self.max_search_factor = float(max(cfg.max_search_factor, net.search_factor))
         self.clip_margin_px = cfg.clip_margin_px
         window_influence = cfg.window_influence
-        side = int(net.search_size) // 16
+        side = int(net.feature_size)
         hann = torch.hann_window(side + 2, periodic=False, dtype=torch.float32)[1:-1]
         weights = (1.0 - window_influence) + window_influence * (hann[:, None] * hann[None, :])
-        self._center_head = bool(getattr(net, "has_center_head", False))
-        use_window = cfg.window and window_influence > 0 and self._center_head
+        #: the Hanning motion prior over the search map's cells (None = off)
+        use_window = cfg.window and window_influence > 0
         self._window = weights.to(self.device) if use_window else None
         self.depth_window_m = cfg.depth_window_m
         #: followed target depth (m, body centre) and frames since it was last confirmed
@@ -174,20 +178,21 @@ class NetTracker(Tracker):
         width, height = self.image_size
         params = crop_params(self._state, self.search_factor, self.net.search_size)
         search, mask = self._inputs(frame, params)
-        window = self._window
-        if self._center_head and self.depth_window_m > 0:
-            weights = self._depth_weights(frame, params)
-            if weights is not None:
-                window = weights if window is None else window * weights
         t0 = time.perf_counter()
-        if window is not None:
-            out = self.net.forward_search(self._cache, search, mask, window=window)
-        else:
-            out = self.net.forward_search(self._cache, search, mask)
-        box_norm = out["boxes"][0].detach().float().cpu().numpy()
-        logits = out.get("score_logits")
-        score = 1.0 if logits is None else float(torch.sigmoid(logits.reshape(-1)[0]).cpu())
-        self.last_net_time_s = time.perf_counter() - t0
+        out = self.net.search(self._cache, search, mask)
+        net_s = time.perf_counter() - t0
+        window = None
+        if out.has_score_map:  # the priors act on a score map only
+            window = self._window
+            if self.depth_window_m > 0:
+                weights = self._depth_weights(frame, params)
+                if weights is not None:
+                    window = weights if window is None else window * weights
+        t0 = time.perf_counter()
+        found = out.decode(window)
+        box_norm = found.boxes_cxcywh_norm[0].detach().float().cpu().numpy()
+        score = float(found.scores[0].cpu())
+        self.last_net_time_s = net_s + time.perf_counter() - t0
         box = box_from_crop(box_norm.astype(np.float64), params)
         if not np.all(np.isfinite(box)) or not math.isfinite(score):
             # a diverged network must never leak NaN into results: treat as lost
@@ -203,15 +208,16 @@ class NetTracker(Tracker):
         self._state = box
         if self.depth_window_m > 0:
             self._follow(frame, box)
+        slot = self.net.dynamic_slot
         if (
-            self.net.num_templates > 1
+            slot is not None
             and self.update_interval > 0
             and self._frame_id % self.update_interval == 0
             and score > self.update_threshold
         ):
             # STARK-ST crops the new template around the clipped box it reports
             template, tmask = self._template(frame, box)
-            self._cache = self.net.update_template(self._cache, 1, template, tmask)
+            self._cache = self.net.update_template(self._cache, slot, template, tmask)
         return box.copy(), score
 
     def _follow(self, frame: Frame, box: np.ndarray) -> None:
@@ -241,14 +247,13 @@ class NetTracker(Tracker):
         """Per heat-map cell: ``floor + (1 - floor) * share of its depth at the target's``."""
         if frame.depth_m is None or self._target_depth is None:
             return None
-        size = int(self.net.search_size)
-        side = size // 16
+        side, cell = int(self.net.feature_size), int(self.net.stride)
         last_params, crops = self._crops
         crop = crops.get("depth") if last_params == params else None
         if crop is None:  # a model without a depth stream: crop it here, as the stream would
             crop = crop_image(frame.depth_m, params, 0.0, "nearest")
-        crop = crop[: side * 16, : side * 16]
-        cells = crop.reshape(side, 16, side, 16)
+        crop = crop[: side * cell, : side * cell]
+        cells = crop.reshape(side, cell, side, cell)
         valid = cells > 0
         tol = self.depth_window_m + DEPTH_GROWTH_M * self._depth_age
         surface = self._target_depth - _BODY_HALF_DEPTH_M

@@ -1,15 +1,14 @@
 """An ONNX Runtime backend for :class:`~tirdtrack.track.net_tracker.NetTracker`.
 
-``OnnxTrackerNet`` is a thin adapter: it offers exactly what the tracker reads from a torch
-``TrackerNet`` — the attributes ``modalities``, ``in_channels``, ``template_size``,
-``search_size``, ``template_factor``, ``search_factor``, ``num_templates``, ``has_score_head``,
-``has_center_head`` and the methods ``encode_template``, ``update_template``, ``forward_search``
-(torch tensors in and out, same shapes and keys), ``to`` and ``eval`` — and runs the two graphs of
-:func:`tirdtrack.models.onnx_export.export_onnx` underneath. Cropping, encoding, the Hanning and
-depth windows and the map-back stay the tracker's own, so both backends share every line of
-tracking logic. The centre head's maps are decoded here with the torch path's own
-``decode_center`` (window included), so the arg-max and the reported logit are the same function
-of the maps.
+``OnnxTrackerNet`` is a thin adapter: it offers exactly the network interface the tracker reads
+from a torch ``TrackerNet`` — the attributes ``modalities``, ``in_channels``, ``template_size``,
+``search_size``, ``template_factor``, ``search_factor``, ``stride``, ``feature_size``,
+``num_templates``, ``dynamic_slot`` and the methods ``encode_template``, ``update_template``,
+``search`` (the same typed ``models.output.SearchOutput``), ``to`` and ``eval`` — and runs the
+two graphs of :func:`tirdtrack.models.onnx_export.export_onnx` underneath. Cropping, encoding, the
+Hanning and depth windows and the map-back stay the tracker's own, so both backends share every
+line of tracking logic; the centre head's maps are decoded by the same ``SearchOutput.decode``
+(window included), so the arg-max and the reported logit are the same function of the maps.
 
 Providers: ``device="cpu"`` runs the CPU provider with ``threads`` intra-op threads (default: what
 torch uses, i.e. ``OMP_NUM_THREADS``); ``"cuda"`` / ``"cuda:N"`` the CUDA provider when this
@@ -29,8 +28,8 @@ import numpy as np
 import torch
 
 from tirdtrack.config.model import ModelConfig, model_config_from_dict
-from tirdtrack.models.heads import decode_center
 from tirdtrack.models.onnx_export import OnnxPaths, read_onnx_meta
+from tirdtrack.models.output import SearchOutput
 
 __all__ = [
     "OnnxTemplateCache",
@@ -103,6 +102,9 @@ class OnnxTrackerNet:
         self.template_factor = float(cfg.template_factor)
         self.search_factor = float(cfg.search_factor)
         self.num_templates = int(io["num_templates"])
+        self.stride = int(cfg.stride)
+        self.feature_size = self.search_size // self.stride
+        self.dynamic_slot: int | None = 1 if self.num_templates > 1 else None
         outputs = tuple(io["search"]["outputs"])
         self._outputs = outputs
         self.has_score_head = "score_logits" in outputs
@@ -184,14 +186,13 @@ class OnnxTrackerNet:
             put(cache.tokens, tok), put(cache.pos, pos), put(cache.masks, mask)
         )
 
-    def forward_search(
+    def search(
         self,
         cache: OnnxTemplateCache,
         search: Mapping[str, torch.Tensor],
         search_mask: torch.Tensor | None = None,
-        window: torch.Tensor | None = None,
-    ) -> dict[str, torch.Tensor]:
-        """One search crop against the cache; the keys and shapes of ``TrackerNet``'s."""
+    ) -> SearchOutput:
+        """One search crop against the cache: the typed output ``TrackerNet.search`` gives."""
         size = self.search_size
         feed = cache.feed()
         for m in self.modalities:
@@ -206,30 +207,23 @@ class OnnxTrackerNet:
             else np.zeros((1, size, size), dtype=bool)
         )
         raw = dict(zip(self._outputs, self._run(self._search, "search", feed), strict=True))
-        out: dict[str, torch.Tensor] = {}
-        if self.has_center_head:
-            logits = torch.from_numpy(raw["center_logits"])
-            size_map = torch.from_numpy(raw["size_map"])
-            offset_map = torch.from_numpy(raw["offset_map"])
-            xyxy, peak = decode_center(logits, size_map, offset_map, window)
-            out.update(center_logits=logits, size_map=size_map, offset_map=offset_map)
-            if "score_logits" not in raw:
-                out["score_logits"] = peak
-        else:
-            xyxy = torch.from_numpy(raw["boxes_xyxy"])
-        if "score_logits" in raw:
-            out["score_logits"] = torch.from_numpy(raw["score_logits"])
-        out["boxes_xyxy"] = xyxy
-        out["boxes"] = torch.stack(
-            (
-                (xyxy[:, 0] + xyxy[:, 2]) / 2,
-                (xyxy[:, 1] + xyxy[:, 3]) / 2,
-                xyxy[:, 2] - xyxy[:, 0],
-                xyxy[:, 3] - xyxy[:, 1],
-            ),
-            dim=1,
+        got = {k: torch.from_numpy(v) for k, v in raw.items()}
+        return SearchOutput(
+            boxes_xyxy=got.get("boxes_xyxy"),
+            score_logits=got.get("score_logits"),
+            center_logits=got.get("center_logits"),
+            size_map=got.get("size_map"),
+            offset_map=got.get("offset_map"),
         )
-        return out
+
+    def forward_search(
+        self,
+        cache: OnnxTemplateCache,
+        search: Mapping[str, torch.Tensor],
+        search_mask: torch.Tensor | None = None,
+    ) -> dict[str, torch.Tensor]:
+        """``search(...).as_dict()``: the keys and shapes of ``TrackerNet.forward_search``."""
+        return self.search(cache, search, search_mask).as_dict()
 
 
 def _array(x: torch.Tensor, dtype: type = np.float32) -> np.ndarray:
