@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from tirdtrack.core.modalities import MODALITIES
 from tirdtrack.core.modality import InputEncoding
 
 from .loader import _build
@@ -130,10 +131,10 @@ class ModelConfig:
         return BACKBONE_STRIDES[self.backbone.name]
 
     def __post_init__(self) -> None:
-        bad = [m for m in self.modalities if m not in ("tir", "depth", "rgb")]
+        bad = [m for m in self.modalities if m not in MODALITIES]
         if not self.modalities or bad or len(set(self.modalities)) != len(self.modalities):
             raise ValueError(
-                f"model.modalities: need distinct names from tir, depth, rgb; "
+                f"model.modalities: need distinct names from {', '.join(MODALITIES)}; "
                 f"got {list(self.modalities)}"
             )
         if self.input_layer not in INPUT_LAYERS:

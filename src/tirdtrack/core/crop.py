@@ -25,6 +25,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from .modalities import MODALITY_SPECS, modality_spec
+
 __all__ = [
     "CropParams",
     "box_from_crop",
@@ -38,7 +40,7 @@ __all__ = [
 ]
 
 #: Modalities resized by nearest neighbour (values that must never be interpolated).
-NEAREST_MODALITIES = frozenset({"depth"})
+NEAREST_MODALITIES = frozenset(m for m, s in MODALITY_SPECS.items() if s.interpolation == "nearest")
 
 
 @dataclass(frozen=True)
@@ -173,19 +175,21 @@ def crop_mask(params: CropParams, width: int, height: int) -> np.ndarray:
 def crop_modalities(
     images: Mapping[str, np.ndarray | None],
     params: CropParams,
-    pad_value: float = 0.0,
+    pad_value: float | None = None,
 ) -> dict[str, np.ndarray]:
     """Crop every modality of one frame with the same geometry.
 
-    ``"depth"`` is resized by nearest neighbour, everything else bilinearly; ``None`` entries (a
-    modality the sequence lacks) are skipped.
+    Each modality is resized and padded as its ``core.modalities`` entry says (depth by nearest
+    neighbour, the others bilinearly; all padded with 0) unless ``pad_value`` is given; ``None``
+    entries (a modality the sequence lacks) are skipped.
     """
     out: dict[str, np.ndarray] = {}
     for modality, img in images.items():
         if img is None:
             continue
-        interp = "nearest" if modality in NEAREST_MODALITIES else "linear"
-        out[modality] = crop_image(img, params, pad_value, interp)
+        spec = modality_spec(modality)
+        pad = spec.pad_value if pad_value is None else pad_value
+        out[modality] = crop_image(img, params, pad, spec.interpolation)
     return out
 
 

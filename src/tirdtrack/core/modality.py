@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from .modalities import MODALITIES, MODALITY_SPECS
 from .sequence import TirEncoding
 
 __all__ = [
@@ -88,14 +89,12 @@ class InputEncoding:
 
 
 def input_channels(modality: str, encoding: InputEncoding) -> int:
-    """Channels of the encoded tensor for ``modality`` ("tir" 1, "depth" 1 or 2, "rgb" 3)."""
-    if modality == "tir":
-        return 1
-    if modality == "depth":
-        return 2 if encoding.depth_valid_channel else 1
-    if modality == "rgb":
-        return 3
-    raise ValueError(f"unknown modality {modality!r}; expected tir, depth or rgb")
+    """Channels of the encoded tensor for ``modality``: its image's (``core.modalities``; "tir"
+    1, "rgb" 3), plus depth's validity channel where the encoding asks for one."""
+    if modality not in MODALITY_SPECS:
+        raise ValueError(f"unknown modality {modality!r}; expected one of {MODALITIES}")
+    extra = 1 if modality == "depth" and encoding.depth_valid_channel else 0
+    return MODALITY_SPECS[modality].image_channels + extra
 
 
 def _batched_gray(crop: np.ndarray, what: str) -> np.ndarray:

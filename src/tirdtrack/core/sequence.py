@@ -15,12 +15,10 @@ from typing import Any
 import numpy as np
 
 from .camera import PinholeCamera
+from .modalities import MODALITIES, MODALITY_SPECS, modality_spec
 from .transforms import RigidTransform
 
 __all__ = ["MODALITIES", "Frame", "Sequence", "SequenceMeta", "TirEncoding"]
-
-#: Modalities a sequence may carry, in the order used everywhere (configs, tokens, file folders).
-MODALITIES = ("tir", "depth", "rgb")
 
 SCHEMA_VERSION = 1
 
@@ -100,13 +98,9 @@ class Frame:
     rgb: np.ndarray | None = None
 
     def get(self, modality: str) -> np.ndarray | None:
-        if modality == "tir":
-            return self.tir
-        if modality == "depth":
-            return self.depth_m
-        if modality == "rgb":
-            return self.rgb
-        raise KeyError(f"unknown modality {modality!r}; expected one of {MODALITIES}")
+        """The array of ``modality`` (a ``core.modalities`` name), ``None`` when absent."""
+        value: np.ndarray | None = getattr(self, modality_spec(modality).frame_field)
+        return value
 
 
 Loader = Callable[[int], np.ndarray]
@@ -211,8 +205,11 @@ class Sequence:
         """Load a :class:`Frame`; ``modalities`` restricts which ones are read (default: all)."""
         i = self._check_index(index)
         wanted = self.modalities if modalities is None else modalities
-        data = {m: self.load(m, i) if m in wanted else None for m in MODALITIES}
-        return Frame(i, self.t_ns(i), data["tir"], data["depth"], data["rgb"])
+        data = {
+            spec.frame_field: self.load(m, i) if m in wanted else None
+            for m, spec in MODALITY_SPECS.items()
+        }
+        return Frame(i, self.t_ns(i), **data)
 
     def __iter__(self) -> Iterator[Frame]:
         for i in range(len(self)):

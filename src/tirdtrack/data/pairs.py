@@ -35,6 +35,7 @@ from tirdtrack.core.crop import (
     crop_params,
     jitter_box,
 )
+from tirdtrack.core.modalities import modality_spec
 from tirdtrack.core.modality import InputEncoding, encode
 from tirdtrack.core.sequence import Sequence
 
@@ -42,6 +43,10 @@ from .augment import augment_depth, augment_rgb, augment_tir, flip_box_xywh_norm
 from .sampler import PairSampler, SampleSpec, sample_rng
 
 __all__ = ["CropGeometry", "PairDataset", "SampleRejectedError"]
+
+
+#: modality → its augmentation (``data/augment.py``), applied where ``augment_on`` says
+_AUGMENT = {"tir": augment_tir, "depth": augment_depth, "rgb": augment_rgb}
 
 
 class SampleRejectedError(Exception):
@@ -198,14 +203,15 @@ class PairDataset(Dataset):
             img = crop.images[m]
             if flip:
                 img = np.ascontiguousarray(img[:, ::-1])
-            if rng is not None and self.augment is not None:
-                if m == "depth":
-                    img = augment_depth(img, self.augment, rng)
-                elif m == "rgb":
-                    img = augment_rgb(img, self.augment, rng)
+            # each modality augments where its table entry says: depth in metres, RGB on its
+            # pixels (both before encoding), TIR on the encoded input
+            where = modality_spec(m).augment_on
+            augment = rng is not None and self.augment is not None
+            if augment and where != "encoded":
+                img = _AUGMENT[m](img, self.augment, rng)
             x = encode(m, img, encoding, seq.meta.tir)[0]
-            if m == "tir" and rng is not None and self.augment is not None:
-                x = torch.from_numpy(augment_tir(x[0].numpy(), self.augment, rng))[None]
+            if augment and where == "encoded":
+                x = torch.from_numpy(_AUGMENT[m](x[0].numpy(), self.augment, rng))[None]
             out[m] = x
         return out
 

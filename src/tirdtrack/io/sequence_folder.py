@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tirdtrack.core.modalities import modality_spec
 from tirdtrack.core.sequence import MODALITIES, Sequence, SequenceMeta
 
 from . import DatasetError
@@ -176,7 +177,8 @@ def read_groundtruth(
 # -- writing -----------------------------------------------------------------------------------
 def _check_frame(arr: np.ndarray, modality: str, index: int, meta: SequenceMeta) -> None:
     h, w = meta.height, meta.width
-    expected_shape = (h, w, 3) if modality == "rgb" else (h, w)
+    channels = modality_spec(modality).image_channels
+    expected_shape = (h, w, channels) if channels > 1 else (h, w)
     if arr.shape != expected_shape:
         raise ValueError(
             f"write_sequence {meta.name}: {modality} frame {index} has shape {arr.shape}, "
@@ -351,7 +353,8 @@ class _FrameLoader:
         self.modality = modality
         self.files = files
         hw = (meta.height, meta.width)
-        self.shape = (*hw, 3) if modality == "rgb" else hw
+        channels = modality_spec(modality).image_channels
+        self.shape = (*hw, channels) if channels > 1 else hw
         if modality == "tir":
             bits = 16 if meta.tir is None else meta.tir.bit_depth
             self.dtype = np.dtype(np.uint8 if bits == 8 else np.uint16)

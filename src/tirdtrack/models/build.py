@@ -6,6 +6,7 @@ from __future__ import annotations
 from torch import nn
 
 from tirdtrack.config.model import ModelConfig
+from tirdtrack.core.modalities import modality_spec
 from tirdtrack.core.modality import input_channels
 
 from .backbone import build_backbone
@@ -17,7 +18,7 @@ __all__ = ["build_model", "split_backbone_params", "summarize"]
 
 
 def _input_layer(modality: str, channels: int, cfg: ModelConfig) -> nn.Module:
-    if modality == "rgb":
+    if modality_spec(modality).input_layer == "direct":  # already a 3-channel image
         return nn.Identity()
     if cfg.input_layer == "replicate":
         if channels != 1:
