@@ -155,7 +155,7 @@ def main() -> None:
     onnx_path = export_onnx(tmp / "tird_fast.onnx", net, cfg, safetensors_track_config(model))
     backends: dict[str, Path] = {"eager PyTorch": model, "ONNX Runtime": onnx_path.search}
     if args.int8:
-        from tirdtrack.track.onnx_backend import record_feeds
+        from tirdtrack.track.calibration import record_feeds
 
         backends["ORT int8 dynamic"] = quantize_onnx(
             onnx_path.search, tmp / "dyn.onnx", "dynamic"

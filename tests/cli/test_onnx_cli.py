@@ -67,7 +67,7 @@ def test_int8_exports_run_and_stay_close(tiny_safetensors: Path, tmp_path: Path)
     import onnx
     import onnxruntime as ort
 
-    from tirdtrack.track.onnx_backend import record_feeds
+    from tirdtrack.track.calibration import record_feeds
 
     feed = record_feeds(fp32, [open_sequence(data)], max_search=1)["search"][0]
     ref = ort.InferenceSession(str(fp32)).run(None, feed)

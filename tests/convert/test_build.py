@@ -16,8 +16,7 @@ from tirdtrack.io.sequence_folder import read_sequence
 T0 = 1_700_000_000_000_000_000  # bags store unsigned stamps; the simulator starts at t = 0
 
 
-@pytest.mark.slow
-def test_simulated_log_converts_to_the_simulators_depth(tmp_path: Path) -> None:
+def _simulated_bag(tmp_path: Path):  # type: ignore[no-untyped-def]
     from tirdtrack.sim.scenarios import build_scenario
     from tirdtrack.sim.simulator import Simulator
 
@@ -32,6 +31,12 @@ def test_simulated_log_converts_to_the_simulators_depth(tmp_path: Path) -> None:
         c = sim.pass_cloud(s)  # the sectors in view, per-point firing times
         clouds.append(PointCloud(c.xyz, c.intensity, c.ring, c.time_s, c.stamp_ns + T0))
     bag = write_bag(tmp_path / "sim.bag", clouds, [(f.t_ns + T0, f.tir) for f in frames])
+    return sim, frames, bag
+
+
+@pytest.mark.slow
+def test_simulated_log_converts_to_the_simulators_depth(tmp_path: Path) -> None:
+    sim, frames, bag = _simulated_bag(tmp_path)
     out = build_sequence(
         tmp_path / "seq",
         bag_source(bag),
@@ -48,3 +53,33 @@ def test_simulated_log_converts_to_the_simulators_depth(tmp_path: Path) -> None:
         # A 10 Hz LiDAR sweeps the view once per 100 ms: in-view points are within 50 ms.
         assert abs(err[i]) <= 50e6
     np.testing.assert_array_equal(seq.frame(2).tir, frames[2].tir)
+
+
+@pytest.mark.slow
+def test_completion_modes_complete_the_projected_depth(tmp_path: Path) -> None:
+    from tirdtrack.convert.completion import beam_gap_px, complete_depth, complete_depth_guided
+
+    sim, frames, bag = _simulated_bag(tmp_path)
+    calib = Calibration(sim.camera, sim.T_cam_lidar, 0)
+    seqs = {}
+    for mode in ("sparse", "completed", "guided"):
+        opts = DepthOptions(mode=mode, parallax_filter=sim.rig.parallax_filter)
+        seqs[mode] = read_sequence(build_sequence(tmp_path / mode, bag_source(bag), calib, opts))
+    assert seqs["sparse"].meta.depth_kind == "sparse"
+    assert seqs["completed"].meta.depth_kind == seqs["guided"].meta.depth_kind == "completed"
+    gap = beam_gap_px(sim.camera, DepthOptions().beam_spacing_deg)
+    for i in (0, len(frames) - 1):
+        sparse = seqs["sparse"].frame(i).depth_m
+        tir = seqs["sparse"].frame(i).tir
+        want = {
+            "completed": complete_depth(sparse, beam_gap=gap),
+            "guided": complete_depth_guided(sparse, tir, beam_gap=gap),
+        }
+        for mode, ref in want.items():
+            got = seqs[mode].frame(i).depth_m
+            # each mode is its completion of the very returns the sparse mode writes (mm PNG)
+            assert np.mean(np.abs(got - ref) <= 0.0015) > 0.999, mode
+            assert (got > 0).sum() > 2 * (sparse > 0).sum(), mode
+        assert not np.array_equal(
+            seqs["completed"].frame(i).depth_m, seqs["guided"].frame(i).depth_m
+        )

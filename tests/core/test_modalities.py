@@ -13,7 +13,7 @@ from tirdtrack.core.sequence import Frame
 
 def test_table_order_and_lookups() -> None:
     assert MODALITIES == ("tir", "depth", "rgb") == tuple(MODALITY_SPECS)
-    assert NEAREST_MODALITIES == {"depth"}
+    assert {"depth"} == NEAREST_MODALITIES
     assert modality_spec("depth").frame_field == "depth_m"
     with pytest.raises(KeyError, match="unknown modality 'lidar'"):
         modality_spec("lidar")

@@ -99,12 +99,18 @@ def test_flip_mirrors_box_and_pixels() -> None:
     on = AugmentConfig(
         flip_prob=1.0, tir_gain=0, tir_offset=0, tir_noise_std=0, tir_blur_prob=0, tir_gamma=0
     )
-    a = PairDataset(PairSampler([seqs]), augment=off, **base)[0]  # type: ignore[arg-type]
-    b = PairDataset(PairSampler([seqs]), augment=on, **base)[0]  # type: ignore[arg-type]
-    torch.testing.assert_close(b["search"]["tir"], a["search"]["tir"].flip(-1))
-    torch.testing.assert_close(b["search_mask"], a["search_mask"].flip(-1))
-    xa, _, wa, _ = a["search_box"].tolist()
-    assert b["search_box"][0].item() == pytest.approx(1.0 - xa - wa, abs=1e-6)
+    plain = PairDataset(PairSampler([seqs]), augment=off, **base)  # type: ignore[arg-type]
+    flipped = PairDataset(PairSampler([seqs]), augment=on, **base)  # type: ignore[arg-type]
+    lopsided = 0
+    for i in range(len(plain)):
+        a, b = plain[i], flipped[i]
+        torch.testing.assert_close(b["search"]["tir"], a["search"]["tir"].flip(-1))
+        torch.testing.assert_close(b["search_mask"], a["search_mask"].flip(-1))
+        xa, _, wa, _ = a["search_box"].tolist()
+        assert b["search_box"][0].item() == pytest.approx(1.0 - xa - wa, abs=1e-6)
+        lopsided += not torch.equal(a["search_mask"], a["search_mask"].flip(-1))
+    # the mask check can fail only where the padding is on one side: make sure some samples are
+    assert lopsided > 0
 
 
 def test_deterministic_per_index_and_epoch() -> None:

@@ -54,3 +54,45 @@ def test_dict_round_trip_and_unknown_keys() -> None:
 def test_invalid_configs_fail_early(change: dict, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         dataclasses.replace(ModelConfig(), **change)
+
+
+@pytest.mark.parametrize(
+    ("name", "extra"),
+    [
+        ("tird_fast", ()),
+        ("rgbd_fast", ("model.input_layer=replicate",)),
+        ("stark_st50", ()),
+        ("tird_fast", ("model.encoding.depth_valid_channel=true", "model.head.merge=gate")),
+    ],
+)
+def test_build_model_maps_every_config_field(name: str, extra: tuple[str, ...]) -> None:
+    from torch import nn
+
+    from tirdtrack.models import build_model
+    from tirdtrack.models.heads import CenterHead, CornerHead
+    from tirdtrack.models.net import AdaptationLayer, ChannelReplicate
+
+    from .models_tiny import tiny_config
+
+    cfg = tiny_config(name, *extra)
+    net = build_model(cfg)
+    assert net.modalities == cfg.modalities and net.num_templates == cfg.num_templates
+    assert (net.template_size, net.search_size) == (cfg.template_size, cfg.search_size)
+    assert (net.template_factor, net.search_factor) == (cfg.template_factor, cfg.search_factor)
+    assert net.stride == cfg.stride and net.d_model == cfg.transformer.d_model
+    head = CenterHead if cfg.head.type == "center" else CornerHead
+    assert type(net.box_head) is head and net.has_score_head == cfg.head.score_head
+    assert net.merge.mode == cfg.head.merge and len(net.transformer.encoder.layers) == (
+        cfg.transformer.enc_layers
+    )
+    for m in cfg.modalities:
+        stream = net.streams[m]
+        assert stream.backbone.name == cfg.backbone.name
+        want = {"adapter": AdaptationLayer, "replicate": ChannelReplicate}[cfg.input_layer]
+        assert type(stream.adapter) is (nn.Identity if m == "rgb" else want)
+        channels = (
+            3 if m == "rgb" else 2 if m == "depth" and cfg.encoding.depth_valid_channel else 1
+        )
+        assert net.in_channels[m] == channels
+    if isinstance(net.box_head, CornerHead):
+        assert net.box_head.offset == cfg.head.corner_offset and net.box_head.stride == cfg.stride

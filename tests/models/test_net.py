@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from tirdtrack.config.model import ModelConfig
-from tirdtrack.models import build_model, split_backbone_params
+from tirdtrack.models import build_model
 
 from .models_tiny import ALL_CONFIGS, inputs, tiny_config
 
@@ -137,19 +137,6 @@ def test_input_checks() -> None:
         net({"tir": z["tir"]}, x)
     with pytest.raises(ValueError, match="search"):
         net(z, {m: t[..., :48, :48] for m, t in x.items()})
-
-
-def test_split_backbone_params_partitions_trainable() -> None:
-    net = build_model(tiny_config("tird_r50"))
-    backbone, rest = split_backbone_params(net)
-    trainable = [p for p in net.parameters() if p.requires_grad]
-    assert len(backbone) + len(rest) == len(trainable)
-    assert {id(p) for p in backbone}.isdisjoint({id(p) for p in rest})
-    bb_ids = {id(p) for m in net.modalities for p in net.streams[m].backbone.parameters()}
-    assert {id(p) for p in backbone} <= bb_ids
-    assert id(net.streams["tir"].adapter.conv1.weight) in {id(p) for p in rest}
-    # ResNet layer1 / conv1 stay frozen (STARK): in neither group.
-    assert not net.streams["tir"].backbone.body.layer1[0].conv1.weight.requires_grad
 
 
 @pytest.mark.gpu

@@ -13,8 +13,9 @@ from tirdtrack.demo import shipped_model
 from tirdtrack.io.dataset import open_sequence
 from tirdtrack.models import build_model
 from tirdtrack.models.onnx_export import export_onnx, onnx_paths
+from tirdtrack.track.calibration import record_feeds
 from tirdtrack.track.net_tracker import NetTracker
-from tirdtrack.track.onnx_backend import OnnxTrackerNet, record_feeds
+from tirdtrack.track.onnx_backend import OnnxTrackerNet
 from tirdtrack.track.registry import TrackerSpec, build_tracker
 from tirdtrack.track.runner import track_sequence
 

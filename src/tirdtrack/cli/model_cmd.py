@@ -183,7 +183,7 @@ def _export(args: argparse.Namespace) -> int:
                 if args.calib is None:
                     raise ValueError("--quantize static needs --calib DATASET")
                 from tirdtrack.io.dataset import open_path
-                from tirdtrack.track.onnx_backend import record_feeds
+                from tirdtrack.track.calibration import record_feeds
 
                 calib = record_feeds(fp32.search, open_path(args.calib), args.calib_frames)
             paths = quantize_onnx(fp32.search, args.out, args.quantize, calib)

@@ -17,7 +17,7 @@ from typing import Any
 from tirdtrack.core.modalities import MODALITIES
 from tirdtrack.core.modality import InputEncoding
 
-from .loader import _build
+from .values import _build
 
 __all__ = [
     "BACKBONES",

@@ -13,8 +13,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from .loader import merge_config
 from .model import ModelConfig
+from .values import merge_config
 
 __all__ = [
     "SCHEMA_VERSION",

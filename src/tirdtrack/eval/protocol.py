@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from tirdtrack.config.loader import coerce_value
+from tirdtrack.config.values import coerce_value
 
 from .overlap import IOU_KINDS
 

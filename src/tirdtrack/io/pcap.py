@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tirdtrack.io.pointcloud import PointCloud
+from tirdtrack.io.cloud import PointCloud
 
 __all__ = ["VLP16_PRODUCT_ID", "decode_vlp16_payloads", "iter_udp_payloads", "read_vlp16_pcap"]
 

@@ -1,12 +1,12 @@
 """Tracker networks: backbones, adaptation layer, transformer, heads, the one ``TrackerNet`` class,
 its builder, checkpoints, official STARK import and cross-modal weight transfer.
 
-Public entry points: ``build_model(cfg) -> TrackerNet``, ``split_backbone_params(model)``,
+Public entry points: ``build_model(cfg) -> TrackerNet``,
 ``save_checkpoint`` / ``load_checkpoint`` / ``read_checkpoint`` / ``export_safetensors`` /
 ``load_safetensors``, ``load_official_stark(path)``, ``transfer_weights(model, source, ...)``.
 """
 
-from .build import build_model, split_backbone_params
+from .build import build_model
 from .checkpoint import (
     export_safetensors,
     load_checkpoint,
@@ -30,7 +30,6 @@ __all__ = [
     "official_stark_config",
     "read_checkpoint",
     "save_checkpoint",
-    "split_backbone_params",
     "to_official_state_dict",
     "transfer_weights",
 ]

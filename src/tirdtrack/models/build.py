@@ -1,5 +1,6 @@
-"""``build_model``: the one map from ``ModelConfig`` to constructor arguments, and the
-parameter-group split the trainer uses for the paper's differential learning rate."""
+"""``build_model``: the one map from ``ModelConfig`` to constructor arguments, and ``summarize``.
+
+(The paper's differential learning rate splits parameters in ``train.optim.param_groups``.)"""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from .heads import CenterHead, CornerHead, ScoreHead, SearchMerge
 from .net import AdaptationLayer, ChannelReplicate, Stream, TrackerNet
 from .transformer import Transformer
 
-__all__ = ["build_model", "split_backbone_params", "summarize"]
+__all__ = ["build_model", "summarize"]
 
 
 def _input_layer(modality: str, channels: int, cfg: ModelConfig) -> nn.Module:
@@ -67,24 +68,6 @@ def build_model(cfg: ModelConfig) -> TrackerNet:
         template_factor=cfg.template_factor,
         search_factor=cfg.search_factor,
     )
-
-
-def split_backbone_params(
-    model: TrackerNet,
-) -> tuple[list[nn.Parameter], list[nn.Parameter]]:
-    """Trainable parameters split into ``(backbone, rest)`` for AdamW groups.
-
-    ``backbone`` = every ``streams.<m>.backbone.*`` parameter with ``requires_grad`` (paper §IV-E:
-    learning rate k · base, k = 0.1); ``rest`` = adapters, projections, modality embeddings,
-    transformer, heads (base learning rate). Frozen parameters are in neither list.
-    """
-    backbone, rest = [], []
-    for name, p in model.named_parameters():
-        if not p.requires_grad:
-            continue
-        # Adapters and projections sit beside the backbone in each stream and train at base lr.
-        (backbone if ".backbone." in f".{name}" else rest).append(p)
-    return backbone, rest
 
 
 def summarize(model: TrackerNet) -> dict[str, object]:

@@ -305,7 +305,7 @@ def quantize_onnx(
             ``"static"`` (QDQ int8 weights and activations, scales from ``calibration``).
         calibration: static only: ``{"template": feeds, "search": feeds}``, the inputs the fp32
             tracker fed each graph on real or simulated frames
-            (``track.onnx_backend.record_feeds`` records them).
+            (``track.calibration.record_feeds`` records them).
     """
     from onnxruntime.quantization import (
         CalibrationDataReader,

@@ -18,14 +18,21 @@ format requires.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from .people import N_PARTS
 
-if TYPE_CHECKING:
-    from .simulator import Simulator
+
+class _RenderedScene(Protocol):
+    """What :func:`render_rgb` reads of the ``Simulator`` (typed structurally, so this module
+    does not import the simulator that imports it)."""
+
+    _dirs_cam: np.ndarray
+    _tables: Any
+    spec: Any
+
 
 __all__ = ["LIGHTING", "render_rgb"]
 
@@ -50,7 +57,7 @@ def _normals(points: np.ndarray) -> np.ndarray:
 
 
 def render_rgb(
-    sim: Simulator, cam: dict[str, Any], lighting: str, rng: np.random.Generator
+    sim: _RenderedScene, cam: dict[str, Any], lighting: str, rng: np.random.Generator
 ) -> np.ndarray:
     """``(H, W, 3)`` uint8 RGB for one rendered camera frame (``Simulator.render_camera``)."""
     if lighting not in LIGHTING:
