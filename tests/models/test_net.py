@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from tirdtrack.config.model import ModelConfig
-from tirdtrack.models import build_model, split_backbone_params
+from tirdtrack.models import build_model
 
 from .models_tiny import ALL_CONFIGS, inputs, tiny_config
 
@@ -139,19 +139,6 @@ def test_input_checks() -> None:
         net(z, {m: t[..., :48, :48] for m, t in x.items()})
 
 
-def test_split_backbone_params_partitions_trainable() -> None:
-    net = build_model(tiny_config("tird_r50"))
-    backbone, rest = split_backbone_params(net)
-    trainable = [p for p in net.parameters() if p.requires_grad]
-    assert len(backbone) + len(rest) == len(trainable)
-    assert {id(p) for p in backbone}.isdisjoint({id(p) for p in rest})
-    bb_ids = {id(p) for m in net.modalities for p in net.streams[m].backbone.parameters()}
-    assert {id(p) for p in backbone} <= bb_ids
-    assert id(net.streams["tir"].adapter.conv1.weight) in {id(p) for p in rest}
-    # ResNet layer1 / conv1 stay frozen (STARK): in neither group.
-    assert not net.streams["tir"].backbone.body.layer1[0].conv1.weight.requires_grad
-
-
 @pytest.mark.gpu
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
 def test_cuda_matches_cpu() -> None:
@@ -161,3 +148,11 @@ def test_cuda_matches_cpu() -> None:
         cpu = net(z, x)
         gpu = net.cuda()({m: t.cuda() for m, t in z.items()}, {m: t.cuda() for m, t in x.items()})
     torch.testing.assert_close(gpu["boxes"].cpu(), cpu["boxes"], atol=1e-4, rtol=1e-4)
+
+
+def test_the_network_exposes_stride_feature_size_and_dynamic_slot() -> None:
+    st = build_model(tiny_config("stark_st50"))
+    assert st.stride == st.streams["rgb"].backbone.stride == 16
+    assert st.feature_size == 64 // 16 and st.dynamic_slot == 1
+    fast = build_model(tiny_config("tird_fast"))
+    assert fast.dynamic_slot is None and fast.feature_size == fast.search_size // fast.stride

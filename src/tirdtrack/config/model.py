@@ -10,15 +10,19 @@ single-stream and RGB-D baselines) is a delta over these in ``configs/models/*.y
 from __future__ import annotations
 
 import dataclasses
-import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from tirdtrack.core.modalities import MODALITIES
 from tirdtrack.core.modality import InputEncoding
+
+from .values import _build
 
 __all__ = [
     "BACKBONES",
+    "BACKBONE_STRIDE",
+    "BACKBONE_STRIDES",
     "INPUT_LAYERS",
     "MERGES",
     "BackboneConfig",
@@ -30,7 +34,7 @@ __all__ = [
     "model_config_to_dict",
 ]
 
-#: Backbone trunks ``build_model`` knows (all truncated to stride 16).
+#: Backbone trunks ``build_model`` knows (their strides: ``BACKBONE_STRIDES``).
 BACKBONES = (
     "resnet18",
     "resnet34",
@@ -41,6 +45,11 @@ BACKBONES = (
     "nanotrack",
     "nanotrack_v3",
 )
+#: Output stride of each trunk (input pixels per feature cell): crop sizes must be multiples of
+#: it, and a search crop of ``search_size`` gives a ``search_size / stride`` cells-a-side map.
+#: ``models.Backbone.stride`` and everything downstream read it from here.
+BACKBONE_STRIDE = 16
+BACKBONE_STRIDES: dict[str, int] = dict.fromkeys(BACKBONES, BACKBONE_STRIDE)
 #: How a 1-channel modality (TIR, depth) reaches a 3-channel backbone: the paper's adaptation layer
 #: (3×3 conv, ReLU, 1×1 conv) or plain channel replication (the ablation). RGB is always direct.
 INPUT_LAYERS = ("adapter", "replicate")
@@ -98,7 +107,7 @@ class ModelConfig:
 
     ``modalities`` lists the streams in token order (e.g. ``("tir", "depth")`` gives tokens
     ``[z_T, z_D, x_T, x_D]``); ``num_templates`` = 2 for STARK-ST (initial + dynamic template).
-    Crop sizes must be multiples of the backbone stride (16).
+    Crop sizes must be multiples of the backbone stride (:attr:`stride`).
     """
 
     name: str = "stark_s50"
@@ -120,11 +129,16 @@ class ModelConfig:
     head: HeadConfig = field(default_factory=HeadConfig)
     encoding: InputEncoding = field(default_factory=InputEncoding)
 
+    @property
+    def stride(self) -> int:
+        """The backbone's output stride (``BACKBONE_STRIDES``)."""
+        return BACKBONE_STRIDES[self.backbone.name]
+
     def __post_init__(self) -> None:
-        bad = [m for m in self.modalities if m not in ("tir", "depth", "rgb")]
+        bad = [m for m in self.modalities if m not in MODALITIES]
         if not self.modalities or bad or len(set(self.modalities)) != len(self.modalities):
             raise ValueError(
-                f"model.modalities: need distinct names from tir, depth, rgb; "
+                f"model.modalities: need distinct names from {', '.join(MODALITIES)}; "
                 f"got {list(self.modalities)}"
             )
         extra = [m for m in self.optional_modalities if m not in self.modalities[1:]]
@@ -156,8 +170,11 @@ class ModelConfig:
             )
         for key in ("template_size", "search_size"):
             size = getattr(self, key)
-            if size <= 0 or size % 16:
-                raise ValueError(f"model.{key} must be a positive multiple of 16, got {size}")
+            if size <= 0 or size % self.stride:
+                raise ValueError(
+                    f"model.{key} must be a positive multiple of {self.stride} (the "
+                    f"{self.backbone.name} stride), got {size}"
+                )
         if self.num_templates < 1:
             raise ValueError(f"model.num_templates must be >= 1, got {self.num_templates}")
         if self.adapter_hidden < 1 or self.transformer.enc_layers < 0:
@@ -183,25 +200,8 @@ def model_config_to_dict(cfg: ModelConfig) -> dict[str, Any]:
 
 def model_config_from_dict(data: Mapping[str, Any], where: str = "model") -> ModelConfig:
     """Inverse of ``model_config_to_dict``; missing keys take defaults, unknown keys raise
-    ``ValueError`` naming the key path (e.g. ``model.transformer.d_modle``)."""
-    return _from_dict(ModelConfig, data, where)
-
-
-def _from_dict(cls: type, data: Mapping[str, Any], where: str) -> Any:
+    ``ValueError`` naming the key path (e.g. ``model.transformer.d_modle``). Values go through
+    the one typed coercion of :mod:`tirdtrack.config.loader`, as YAML files and ``--set`` do."""
     if not isinstance(data, Mapping):
         raise ValueError(f"{where}: expected a mapping, got {type(data).__name__}")
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    hints = typing.get_type_hints(cls)
-    unknown = sorted(set(data) - set(fields))
-    if unknown:
-        raise ValueError(f"{where}: unknown keys {unknown}; valid keys: {sorted(fields)}")
-    kwargs: dict[str, Any] = {}
-    for name, value in data.items():
-        hint = hints[name]
-        if isinstance(hint, type) and dataclasses.is_dataclass(hint):
-            kwargs[name] = _from_dict(hint, value, f"{where}.{name}")
-        elif typing.get_origin(hint) is tuple:
-            kwargs[name] = tuple(value)
-        else:
-            kwargs[name] = value
-    return cls(**kwargs)
+    return _build(ModelConfig, data, where)

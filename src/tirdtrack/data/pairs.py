@@ -28,6 +28,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from tirdtrack.config.model import BACKBONE_STRIDE
 from tirdtrack.config.schema import AugmentConfig, JitterConfig
 from tirdtrack.core.crop import (
     CropParams,
@@ -37,6 +38,7 @@ from tirdtrack.core.crop import (
     crop_params,
     jitter_box,
 )
+from tirdtrack.core.modalities import modality_spec
 from tirdtrack.core.modality import InputEncoding, encode
 from tirdtrack.core.sequence import Sequence
 
@@ -45,8 +47,9 @@ from .sampler import PairSampler, SampleSpec, sample_rng
 
 __all__ = ["CropGeometry", "PairDataset", "SampleRejectedError"]
 
-#: Backbone stride: a search crop whose feature-resolution mask is all padding carries no content.
-FEATURE_STRIDE = 16
+
+#: modality → its augmentation (``data/augment.py``), applied where ``augment_on`` says
+_AUGMENT = {"tir": augment_tir, "depth": augment_depth, "rgb": augment_rgb}
 
 
 class SampleRejectedError(Exception):
@@ -62,6 +65,9 @@ class CropGeometry:
     template_factor: float = 2.0
     search_factor: float = 5.0
     num_templates: int = 1
+    #: the model's backbone stride: a crop whose feature-resolution mask is all padding carries
+    #: no content
+    stride: int = BACKBONE_STRIDE
 
     @classmethod
     def from_model(cls, net: Any) -> CropGeometry:
@@ -72,6 +78,7 @@ class CropGeometry:
             float(net.template_factor),
             float(net.search_factor),
             int(getattr(net, "num_templates", 1)),
+            int(getattr(net, "stride", BACKBONE_STRIDE)),
         )
 
 
@@ -191,8 +198,9 @@ class PairDataset(Dataset):
         }
         mask = crop_mask(params, width, height)
         # STARK rejects crops whose padding mask is full at image or feature resolution (the
-        # model downsamples the mask by nearest interpolation, which reads every 16th pixel)
-        if mask.all() or mask[::FEATURE_STRIDE, ::FEATURE_STRIDE].all():
+        # model downsamples the mask by nearest interpolation, which reads every stride-th pixel)
+        step = self.geometry.stride
+        if mask.all() or mask[::step, ::step].all():
             raise SampleRejectedError("crop lies outside the image")
         absent = frozenset(m for m, img in loaded.items() if img is None)
         return _Crop(crop_modalities(images, params), mask, params, absent)
@@ -215,14 +223,15 @@ class PairDataset(Dataset):
                 continue
             if flip:
                 img = np.ascontiguousarray(img[:, ::-1])
-            if rng is not None and self.augment is not None:
-                if m == "depth":
-                    img = augment_depth(img, self.augment, rng)
-                elif m == "rgb":
-                    img = augment_rgb(img, self.augment, rng)
+            # each modality augments where its table entry says: depth in metres, RGB on its
+            # pixels (both before encoding), TIR on the encoded input
+            where = modality_spec(m).augment_on
+            augment = rng is not None and self.augment is not None
+            if augment and where != "encoded":
+                img = _AUGMENT[m](img, self.augment, rng)
             x = encode(m, img, encoding, seq.meta.tir)[0]
-            if m == "tir" and rng is not None and self.augment is not None:
-                x = torch.from_numpy(augment_tir(x[0].numpy(), self.augment, rng))[None]
+            if augment and where == "encoded":
+                x = torch.from_numpy(_AUGMENT[m](x[0].numpy(), self.augment, rng))[None]
             out[m] = x
         return out
 

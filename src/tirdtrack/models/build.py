@@ -1,11 +1,13 @@
-"""``build_model``: the one map from ``ModelConfig`` to constructor arguments, and the
-parameter-group split the trainer uses for the paper's differential learning rate."""
+"""``build_model``: the one map from ``ModelConfig`` to constructor arguments, and ``summarize``.
+
+(The paper's differential learning rate splits parameters in ``train.optim.param_groups``.)"""
 
 from __future__ import annotations
 
 from torch import nn
 
 from tirdtrack.config.model import ModelConfig
+from tirdtrack.core.modalities import modality_spec
 from tirdtrack.core.modality import input_channels
 
 from .backbone import build_backbone
@@ -13,11 +15,11 @@ from .heads import CenterHead, CornerHead, ScoreHead, SearchMerge
 from .net import AdaptationLayer, ChannelReplicate, Stream, TrackerNet
 from .transformer import Transformer
 
-__all__ = ["build_model", "split_backbone_params", "summarize"]
+__all__ = ["build_model", "summarize"]
 
 
 def _input_layer(modality: str, channels: int, cfg: ModelConfig) -> nn.Module:
-    if modality == "rgb":
+    if modality_spec(modality).input_layer == "direct":  # already a 3-channel image
         return nn.Identity()
     if cfg.input_layer == "replicate":
         if channels != 1:
@@ -55,7 +57,7 @@ def build_model(cfg: ModelConfig) -> TrackerNet:
         box_head=(
             CenterHead(tcfg.d_model, cfg.head.channels)
             if cfg.head.type == "center"
-            else CornerHead(tcfg.d_model, cfg.head.channels, cfg.head.corner_offset)
+            else CornerHead(tcfg.d_model, cfg.head.channels, cfg.head.corner_offset, cfg.stride)
         ),
         merge=SearchMerge(cfg.head.merge, tcfg.d_model, len(cfg.modalities)),
         score_head=ScoreHead(tcfg.d_model) if cfg.head.score_head else None,
@@ -67,24 +69,6 @@ def build_model(cfg: ModelConfig) -> TrackerNet:
         search_factor=cfg.search_factor,
         optional_modalities=tuple(cfg.optional_modalities),
     )
-
-
-def split_backbone_params(
-    model: TrackerNet,
-) -> tuple[list[nn.Parameter], list[nn.Parameter]]:
-    """Trainable parameters split into ``(backbone, rest)`` for AdamW groups.
-
-    ``backbone`` = every ``streams.<m>.backbone.*`` parameter with ``requires_grad`` (paper §IV-E:
-    learning rate k · base, k = 0.1); ``rest`` = adapters, projections, modality embeddings,
-    transformer, heads (base learning rate). Frozen parameters are in neither list.
-    """
-    backbone, rest = [], []
-    for name, p in model.named_parameters():
-        if not p.requires_grad:
-            continue
-        # Adapters and projections sit beside the backbone in each stream and train at base lr.
-        (backbone if ".backbone." in f".{name}" else rest).append(p)
-    return backbone, rest
 
 
 def summarize(model: TrackerNet) -> dict[str, object]:

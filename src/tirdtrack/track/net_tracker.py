@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from tirdtrack.config.schema import TrackConfig, resolve_track_config
 from tirdtrack.core.crop import (
     CropParams,
     box_from_crop,
@@ -67,24 +68,18 @@ class NetTracker(Tracker):
             ``net.train()`` again afterwards.
         encoding: the model config's input encoding (``ModelConfig.encoding``).
         device: where the network runs (``"cpu"``, ``"cuda:0"``, a ``torch.device``); injected.
-        update_interval: frames between dynamic-template updates (STARK-ST 200; 0 = never). Only
-            used when the network has more than one template slot.
-        update_threshold: minimum presence score for a template update (STARK-ST 0.5).
-        lost_threshold: below this score the target counts as lost.
-        widen_factor: search-factor multiplier per consecutive lost frame (1 = no widening).
-        max_search_factor: cap on the widened search factor.
-        clip_margin_px: STARK ``clip_box`` margin.
-        window: centre-head networks only: weight the heat map with a Hanning window before
-            its maximum is taken (OSTrack's motion prior: of two equal peaks, the one nearer the
-            previous position wins). The reported score stays the unweighted peak.
-        window_influence: the share of the window in the weights, ``(1 - w) + w * hann``
-            (1 = the full window, 0 = a flat one); in [0, 1].
-        depth_window_m: centre-head networks only: weight the heat map by how much of each
-            cell's depth lies within this many metres of the followed target depth (see the
-            module text); 0 = off. Needs depth in the frames and a camera in the sequence meta.
-        rgb_source: where an RGB stream's image comes from: ``"rgb"`` (the frame's visible
-            image) or ``"tir"`` (the thermal frame as 8-bit grey in all three channels, as the
-            paper ran its RGB-D baselines on TIR-D data; ``core.modality.tir_as_rgb8``).
+        config: the tracker settings (:class:`~tirdtrack.config.TrackConfig`, their one
+            definition and documentation); default: its defaults.
+        **settings: single ``TrackConfig`` fields over ``config`` (``lost_threshold=0.0``),
+            merged and checked by :func:`~tirdtrack.config.resolve_track_config`.
+
+    The network is used through its interface only (``models.TrackerNet``'s docstring; the
+    ONNX backend offers the same): crop sizes and factors, ``stride``, ``feature_size``,
+    ``dynamic_slot``, ``encode_template`` / ``update_template`` and ``search``, whose typed
+    output ``decode(window)`` gives boxes and scores. The window (Hanning) and depth-window priors
+    are the tracker's, handed to ``decode``; they act where the output has a score map
+    (``has_score_map``: centre-head networks). ``update_interval`` applies to networks with a
+    ``dynamic_slot``.
     """
 
     name = "net"
@@ -94,49 +89,37 @@ class NetTracker(Tracker):
         net: Any,
         encoding: InputEncoding,
         device: str | torch.device = "cpu",
-        update_interval: int = 200,
-        update_threshold: float = 0.5,
-        lost_threshold: float = 0.3,
-        widen_factor: float = 1.0,
-        max_search_factor: float = 8.0,
-        clip_margin_px: float = 10.0,
-        window: bool = True,
-        window_influence: float = 1.0,
-        depth_window_m: float = 0.0,
-        rgb_source: str = "rgb",
+        config: TrackConfig | None = None,
+        **settings: Any,
     ) -> None:
         super().__init__()
+        cfg = resolve_track_config(config, settings, where="net tracker")
+        #: the resolved settings this tracker runs with
+        self.config = cfg
         self.device = torch.device(device)
         self.net = net.to(self.device).eval()
         self.encoding = encoding
-        if rgb_source not in ("rgb", "tir"):
-            raise ValueError(f"net tracker: rgb_source must be 'rgb' or 'tir', got {rgb_source!r}")
         #: network modality → the frame modality its image is read from
-        self._sources = {m: rgb_source if m == "rgb" else m for m in net.modalities}
+        self._sources = {m: cfg.rgb_source if m == "rgb" else m for m in net.modalities}
         self.modalities = tuple(dict.fromkeys(self._sources.values()))
         #: modalities the network can do without (trained with them dropped): a frame lacking
         #: one, or a depth frame without a single return, is tracked with that stream masked
         self._optional = frozenset(getattr(net, "optional_modalities", ()))
         self._absent_logged = False
-        self.update_interval = int(update_interval)
-        self.update_threshold = float(update_threshold)
-        self.lost_threshold = float(lost_threshold)
-        self.widen_factor = float(widen_factor)
-        self.max_search_factor = float(max(max_search_factor, net.search_factor))
-        self.clip_margin_px = float(clip_margin_px)
-        if not 0.0 <= float(window_influence) <= 1.0:
-            raise ValueError(
-                f"net tracker: window_influence must be in [0, 1], got {window_influence}"
-            )
-        side = int(net.search_size) // 16
+        self.update_interval = cfg.update_interval
+        self.update_threshold = cfg.update_threshold
+        self.lost_threshold = cfg.lost_threshold
+        self.widen_factor = cfg.widen_factor
+        self.max_search_factor = float(max(cfg.max_search_factor, net.search_factor))
+        self.clip_margin_px = cfg.clip_margin_px
+        window_influence = cfg.window_influence
+        side = int(net.feature_size)
         hann = torch.hann_window(side + 2, periodic=False, dtype=torch.float32)[1:-1]
         weights = (1.0 - window_influence) + window_influence * (hann[:, None] * hann[None, :])
-        self._center_head = bool(getattr(net, "has_center_head", False))
-        use_window = window and window_influence > 0 and self._center_head
+        #: the Hanning motion prior over the search map's cells (None = off)
+        use_window = cfg.window and window_influence > 0
         self._window = weights.to(self.device) if use_window else None
-        if not float(depth_window_m) >= 0.0:
-            raise ValueError(f"net tracker: depth_window_m must be >= 0, got {depth_window_m}")
-        self.depth_window_m = float(depth_window_m)
+        self.depth_window_m = cfg.depth_window_m
         #: followed target depth (m, body centre) and frames since it was last confirmed
         self._target_depth: float | None = None
         self._depth_age = 0
@@ -243,22 +226,24 @@ class NetTracker(Tracker):
         width, height = self.image_size
         params = crop_params(self._state, self.search_factor, self.net.search_size)
         search, mask = self._inputs(frame, params)
-        window = self._window
-        if self._center_head and self.depth_window_m > 0:
-            weights = self._depth_weights(frame, params)
-            if weights is not None:
-                window = weights if window is None else window * weights
         t0 = time.perf_counter()
-        kwargs: dict[str, Any] = {}
-        if window is not None:
-            kwargs["window"] = window
         if self._present is not None:
-            kwargs["present"] = self._present
-        out = self.net.forward_search(self._cache, search, mask, **kwargs)
-        box_norm = out["boxes"][0].detach().float().cpu().numpy()
-        logits = out.get("score_logits")
-        score = 1.0 if logits is None else float(torch.sigmoid(logits.reshape(-1)[0]).cpu())
-        self.last_net_time_s = time.perf_counter() - t0
+            out = self.net.search(self._cache, search, mask, present=self._present)
+        else:
+            out = self.net.search(self._cache, search, mask)
+        net_s = time.perf_counter() - t0
+        window = None
+        if out.has_score_map:  # the priors act on a score map only
+            window = self._window
+            if self.depth_window_m > 0:
+                weights = self._depth_weights(frame, params)
+                if weights is not None:
+                    window = weights if window is None else window * weights
+        t0 = time.perf_counter()
+        found = out.decode(window)
+        box_norm = found.boxes_cxcywh_norm[0].detach().float().cpu().numpy()
+        score = float(found.scores[0].cpu())
+        self.last_net_time_s = net_s + time.perf_counter() - t0
         box = box_from_crop(box_norm.astype(np.float64), params)
         if not np.all(np.isfinite(box)) or not math.isfinite(score):
             # a diverged network must never leak NaN into results: treat as lost
@@ -274,8 +259,9 @@ class NetTracker(Tracker):
         self._state = box
         if self.depth_window_m > 0:
             self._follow(frame, box)
+        slot = self.net.dynamic_slot
         if (
-            self.net.num_templates > 1
+            slot is not None
             and self.update_interval > 0
             and self._frame_id % self.update_interval == 0
             and score > self.update_threshold
@@ -284,9 +270,9 @@ class NetTracker(Tracker):
             template, tmask = self._template(frame, box)
             present = self._present
             if present is not None:
-                self._cache = self.net.update_template(self._cache, 1, template, tmask, present)
+                self._cache = self.net.update_template(self._cache, slot, template, tmask, present)
             else:
-                self._cache = self.net.update_template(self._cache, 1, template, tmask)
+                self._cache = self.net.update_template(self._cache, slot, template, tmask)
         return box.copy(), score
 
     def _follow(self, frame: Frame, box: np.ndarray) -> None:
@@ -316,14 +302,13 @@ class NetTracker(Tracker):
         """Per heat-map cell: ``floor + (1 - floor) * share of its depth at the target's``."""
         if frame.depth_m is None or self._target_depth is None:
             return None
-        size = int(self.net.search_size)
-        side = size // 16
+        side, cell = int(self.net.feature_size), int(self.net.stride)
         last_params, crops = self._crops
         crop = crops.get("depth") if last_params == params else None
         if crop is None:  # a model without a depth stream: crop it here, as the stream would
             crop = crop_image(frame.depth_m, params, 0.0, "nearest")
-        crop = crop[: side * 16, : side * 16]
-        cells = crop.reshape(side, 16, side, 16)
+        crop = crop[: side * cell, : side * cell]
+        cells = crop.reshape(side, cell, side, cell)
         valid = cells > 0
         tol = self.depth_window_m + DEPTH_GROWTH_M * self._depth_age
         surface = self._target_depth - _BODY_HALF_DEPTH_M
