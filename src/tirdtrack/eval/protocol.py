@@ -10,6 +10,7 @@ the rules that produced it. The defaults follow the toolkit each metric is usual
 
 from __future__ import annotations
 
+import math
 import typing
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
@@ -158,5 +159,11 @@ def protocol_with_overrides(base: Protocol, items: list[str]) -> Protocol:
                 f"protocol override {item!r}: expected key=value with key one of "
                 f"{', '.join(sorted(by_name))}"
             )
-        changes[key] = coerce_value(raw.strip(), hints[key], f"protocol override {item!r}")
+        value = coerce_value(raw.strip(), hints[key], f"protocol override {item!r}")
+        numbers = value if isinstance(value, tuple) else (value,)
+        if isinstance(value, tuple) and not value:
+            raise ValueError(f"protocol override {item!r}: needs at least one value")
+        if any(isinstance(v, float) and not math.isfinite(v) for v in numbers):
+            raise ValueError(f"protocol override {item!r}: {raw!r} is not a finite number")
+        changes[key] = value
     return replace(base, **changes)
