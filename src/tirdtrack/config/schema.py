@@ -217,6 +217,19 @@ class TrackConfig:
             cell by the share of its LiDAR returns within this many metres of it (floor 0.3), a
             depth prior beside the Hanning one against same-temperature people crossing; 0 =
             off. Needs depth frames and a camera.
+        redetect: long-term tracking (``tirdtrack.track.redetect``): after ``redetect_after``
+            consecutive lost frames, verify the ``redetect_k`` best thermal person proposals of
+            the frame with the network (depth- and motion-consistent ones first) and resume
+            from the best one the network confirms.
+        redetect_after: lost frames before re-detection starts (>= 1).
+        redetect_k: proposals verified per re-detection frame (>= 1; a frame then costs up to
+            1 + k network steps).
+        distractor_memory: remember the other people in view (proposals beside the confident
+            target) and treat a box that jumps onto one of them as lost.
+        score_calibration: flat ``(x0, y0, x1, y1, ...)`` knots mapping the raw presence score
+            to P(present) by linear interpolation (fitted on val by
+            ``benchmarks/fit_longterm.py``); empty = report the raw score. Thresholds act on
+            the raw score.
     """
 
     update_interval: int = 200
@@ -228,8 +241,23 @@ class TrackConfig:
     window: bool = True
     window_influence: float = 1.0
     depth_window_m: float = 0.0
+    redetect: bool = False
+    redetect_after: int = 5
+    redetect_k: int = 2
+    distractor_memory: bool = False
+    score_calibration: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
+        if self.redetect_after < 1 or self.redetect_k < 1:
+            raise ValueError(
+                f"track.redetect_after and track.redetect_k must be >= 1, got "
+                f"{self.redetect_after}, {self.redetect_k}"
+            )
+        if len(self.score_calibration) % 2 or len(self.score_calibration) == 2:
+            raise ValueError(
+                f"track.score_calibration needs an even number (>= 4) of values x0, y0, x1, "
+                f"y1, ..., got {len(self.score_calibration)}"
+            )
         if not self.depth_window_m >= 0.0:
             raise ValueError(f"track.depth_window_m must be >= 0, got {self.depth_window_m}")
         if not 0.0 <= self.window_influence <= 1.0:

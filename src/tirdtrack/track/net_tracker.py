@@ -18,6 +18,11 @@ Hanning window, by ``DEPTH_WINDOW_FLOOR + (1 - floor) * share``, where ``share``
 the cell's LiDAR returns within that tolerance of the target's surface (cells without returns: 1).
 A person of the same temperature crossing in front, or a wall, then loses the arg-max to the
 target wherever the heat map alone hesitates; nothing is held or rejected outright.
+
+Long-term tracking (``redetect``, ``distractor_memory``, ``score_calibration``; all off by
+default): re-detection from thermal person proposals after ``redetect_after`` lost frames, a
+memory of the other people in view, and a calibrated reported score live in
+:mod:`tirdtrack.track.redetect`; this class only calls it at the marked places.
 """
 
 from __future__ import annotations
@@ -43,6 +48,7 @@ from tirdtrack.core.sequence import Frame
 
 from .base import Tracker
 from .localize import Localization, localize
+from .redetect import LongTerm, PresenceCalibration
 
 __all__ = ["DEPTH_GROWTH_M", "DEPTH_WINDOW_FLOOR", "NetTracker"]
 
@@ -101,6 +107,11 @@ class NetTracker(Tracker):
         window_influence: float = 1.0,
         depth_window_m: float = 0.0,
         rgb_source: str = "rgb",
+        redetect: bool = False,
+        redetect_after: int = 5,
+        redetect_k: int = 2,
+        distractor_memory: bool = False,
+        score_calibration: tuple[float, ...] = (),
     ) -> None:
         super().__init__()
         self.device = torch.device(device)
@@ -142,6 +153,16 @@ class NetTracker(Tracker):
         self._lost = 0
         #: seconds spent inside the network on the last frame (for the overhead benchmark)
         self.last_net_time_s = 0.0
+        # --- long-term tracking (tirdtrack.track.redetect) ---
+        self._longterm: LongTerm | None = None
+        if redetect or distractor_memory or score_calibration:
+            self._longterm = LongTerm(
+                redetect=redetect,
+                after=redetect_after,
+                k=redetect_k,
+                distractors=distractor_memory,
+                calibration=PresenceCalibration(tuple(score_calibration)),
+            )
 
     def _inputs(
         self, frame: Frame, params: CropParams
@@ -183,17 +204,16 @@ class NetTracker(Tracker):
         self._target_depth, self._depth_age, self._loc_cache = None, 0, None
         if self.depth_window_m > 0:
             self._follow(frame, box_xywh)
+        if self._longterm is not None:  # long-term
+            self._longterm.reset(box_xywh, self._target_depth)
 
     @property
     def search_factor(self) -> float:
         """The current search factor (the model's, widened while the target is lost)."""
         return min(self.net.search_factor * self.widen_factor**self._lost, self.max_search_factor)
 
-    @torch.inference_mode()
-    def _track(self, frame: Frame) -> tuple[np.ndarray, float]:
-        self._frame_id += 1
-        width, height = self.image_size
-        params = crop_params(self._state, self.search_factor, self.net.search_size)
+    def _search(self, frame: Frame, params: CropParams) -> tuple[np.ndarray, float, dict[str, Any]]:
+        """One network search step on the crop ``params``: ``(box_cxcywh_norm, raw score, out)``."""
         search, mask = self._inputs(frame, params)
         window = self._window
         if self._center_head and self.depth_window_m > 0:
@@ -208,32 +228,58 @@ class NetTracker(Tracker):
         box_norm = out["boxes"][0].detach().float().cpu().numpy()
         logits = out.get("score_logits")
         score = 1.0 if logits is None else float(torch.sigmoid(logits.reshape(-1)[0]).cpu())
-        self.last_net_time_s = time.perf_counter() - t0
+        self.last_net_time_s += time.perf_counter() - t0
+        return box_norm, score, out
+
+    @torch.inference_mode()
+    def _track(self, frame: Frame) -> tuple[np.ndarray, float]:
+        self._frame_id += 1
+        width, height = self.image_size
+        params = crop_params(self._state, self.search_factor, self.net.search_size)
+        self.last_net_time_s = 0.0
+        box_norm, score, out = self._search(frame, params)
         box = box_from_crop(box_norm.astype(np.float64), params)
         if not np.all(np.isfinite(box)) or not math.isfinite(score):
             # a diverged network must never leak NaN into results: treat as lost
             score, box = 0.0, self._state.copy()
         box = clip_box_margin(box, width, height, self._margin())
+        lt = self._longterm
+        # long-term: a confident box on a remembered distractor counts as lost
+        held = score < self.lost_threshold or (lt is not None and lt.suspect(self, frame, box))
         # a low score means the box is probably on a distractor or background: moving the
         # state there would make the next crop lose the target for good, so hold it
-        if score < self.lost_threshold:
+        if held:
             self._lost += 1
             self._depth_age += 1
-            return self._state.copy(), score
+            found = None
+            if lt is not None and lt.due(self._lost):  # long-term: re-detection
+                found = lt.recover(self, frame, self._lost, params)
+            if found is None:
+                reported = min(score, self.lost_threshold)
+                return self._state.copy(), self._report(reported)
+            box, score = found
+            out = {}
         self._lost = 0
         self._state = box
         if self.depth_window_m > 0:
             self._follow(frame, box)
+        if lt is not None:
+            lt.confident(self, frame, box, self._target_depth)
         if (
             self.net.num_templates > 1
             and self.update_interval > 0
             and self._frame_id % self.update_interval == 0
             and score > self.update_threshold
+            and (lt is None or not lt.ambiguous(out, box))
         ):
             # STARK-ST crops the new template around the clipped box it reports
             template, tmask = self._template(frame, box)
             self._cache = self.net.update_template(self._cache, 1, template, tmask)
-        return box.copy(), score
+        return box.copy(), self._report(score)
+
+    def _report(self, score: float) -> float:
+        """The reported presence: the raw score, through the calibration when one is set."""
+        return score if self._longterm is None else self._longterm.calibration(score)
 
     def _follow(self, frame: Frame, box: np.ndarray) -> None:
         """Update the followed target depth from the chosen box when it agrees."""
