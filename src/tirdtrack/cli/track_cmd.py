@@ -84,6 +84,14 @@ def add_parser(
         metavar="KEY=VALUE",
         help="override a --config value, e.g. --set track.widen_factor=1.3; repeatable",
     )
+    p.add_argument(
+        "--init",
+        choices=("nearest", "center", "largest"),
+        default=None,
+        help="start without the ground-truth box: on the thermal person proposal nearest in "
+        "depth (tallest without depth), nearest the image centre, or largest; the choice is "
+        "printed per sequence (default: the first ground-truth box)",
+    )
     p.add_argument("--overwrite", action="store_true", help="track finished sequences again")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
@@ -119,8 +127,20 @@ def run(args: argparse.Namespace) -> int:
     spec = TrackerSpec(name, args.model, args.device, options)
     sequences = open_path(args.dataset)
     summary = run_dataset(
-        spec, sequences, args.out, args.workers, args.overwrite, progress=not args.no_progress
+        spec,
+        sequences,
+        args.out,
+        args.workers,
+        args.overwrite,
+        progress=not args.no_progress,
+        init=args.init,
     )
+    for seq_name, (frame, box, depth) in sorted(summary.starts.items()):
+        where = f" at {depth:.2f} m" if depth == depth else ""
+        print(
+            f"{seq_name}: --init {args.init} chose the person at "
+            f"[{', '.join(f'{v:.1f}' for v in box)}]{where} in frame {frame}"
+        )
     print(
         f"{name}: tracked {len(summary.tracked)} sequences ({summary.frames} frames, "
         f"{summary.fps:.1f} fps in the tracker), skipped {len(summary.skipped)} finished; "

@@ -17,6 +17,8 @@ and OpenCV; depth is read only for the few best candidates).
    cooler clothing; connected components (``cv2.connectedComponentsWithStats``) give boxes, pixel
    counts and (by ``np.bincount``) mean levels. Fragments of one body (head above torso, torso
    above legs) are merged when their columns overlap and, where depth exists, their depths agree.
+   A blob's box is the extent of its pixels above half its mean contrast (so the fringe of noise
+   pixels the low threshold lets in does not widen a hot body's box).
 3. **Person-likeness.** Kept: boxes of at least ``min_height_px``, height/width in [0.6, 6], filled
    at least a quarter. Scored by contrast ``tanh(z / (2 k))`` (``z`` = the blob's mean level in
    background spreads), by aspect (a standing person is about 2.5 times as tall as wide; log-normal
@@ -188,11 +190,31 @@ def thermal_proposals(
     np.maximum.at(gy1, inv, boxes[:, 1] + boxes[:, 3])
     gpix = np.bincount(inv, weights=pixels)
     glevel = np.bincount(inv, weights=level * pixels) / gpix
+    to_group = np.zeros(n, np.int64)  # component label -> group + 1 (0 = dropped)
+    to_group[idx + 1] = inv + 1
+    pix_group = to_group[lab]
     gdepth = np.full(len(gids), np.nan)
     if dv is not None:
-        to_group = np.zeros(n, np.int64)  # component label -> group + 1 (0 = dropped)
-        to_group[idx + 1] = inv + 1
-        gdepth = _label_medians(to_group[lab], dv, np.arange(1, len(gids) + 1))
+        gdepth = _label_medians(pix_group, dv, np.arange(1, len(gids) + 1))
+    # the box is the extent of the pixels above half the blob's mean contrast: the low
+    # threshold's noise fringe (and the closing's) would otherwise widen a hot body's box
+    pix = np.flatnonzero(pix_group)
+    g = pix_group[pix] - 1
+    above = img.ravel()[pix] > med + 0.5 * (glevel[g] - med)
+    pix, g = pix[above], g[above]
+    if len(pix):
+        py, px = np.divmod(pix, width)
+        tx0 = np.full(len(gids), np.inf)
+        ty0 = np.full(len(gids), np.inf)
+        tx1 = np.full(len(gids), -np.inf)
+        ty1 = np.full(len(gids), -np.inf)
+        np.minimum.at(tx0, g, px)
+        np.minimum.at(ty0, g, py)
+        np.maximum.at(tx1, g, px + 1)
+        np.maximum.at(ty1, g, py + 1)
+        has = np.isfinite(tx0)
+        gx0, gy0 = np.where(has, tx0, gx0), np.where(has, ty0, gy0)
+        gx1, gy1 = np.where(has, tx1, gx1), np.where(has, ty1, gy1)
     gw, gh = gx1 - gx0, gy1 - gy0
     aspect = gh / np.maximum(gw, 1.0)
     fill = gpix / np.maximum(gw * gh, 1.0)

@@ -27,6 +27,7 @@ from tirdtrack.core.sequence import Sequence as TrackSequence
 from tirdtrack.io.results import SequenceResult, has_results, write_results
 
 from .base import Tracker
+from .proposals import Proposal, choose_proposal, thermal_proposals
 from .registry import TrackerSpec, build_tracker
 
 __all__ = ["RunSummary", "run_dataset", "track_sequence"]
@@ -38,8 +39,16 @@ def track_sequence(
     tracker: Tracker,
     seq: TrackSequence,
     on_frame: Callable[[int], None] | None = None,
+    init: str | None = None,
+    on_start: Callable[[int, Proposal], None] | None = None,
 ) -> SequenceResult:
     """Track ``seq`` from its first ground-truth box; returns boxes, scores, times, range, bearing.
+
+    With ``init`` (``nearest``, ``center`` or ``largest``; issue 17) no box is given: from the
+    same first frame on, the thermal person proposals of each frame are listed until one is
+    found, the tracker starts on the one ``init`` picks (``proposals.choose_proposal``), and
+    ``on_start(frame index, proposal)`` reports it. The ground truth is then used only to know
+    where scoring starts.
 
     The tracker starts on frame 0 in every benchmark. A sequence that opens with the target
     hidden starts on its first frame with a box; the frames before it repeat that box with
@@ -54,9 +63,12 @@ def track_sequence(
     if not len(visible):
         raise ValueError(f"{seq.path or seq.name}: no frame has a ground-truth box to start from")
     k = int(visible[0])
-    init = np.asarray(seq.gt_xywh[k], dtype=np.float64)
     wanted = tuple(m for m in (*tracker.modalities, "depth") if seq.has(m))
-    boxes = np.tile(init, (n, 1))
+    if init is None:
+        start = np.asarray(seq.gt_xywh[k], dtype=np.float64)
+    else:
+        k, start = _proposal_start(seq, k, init, on_start)
+    boxes = np.tile(start, (n, 1))
     score = np.zeros(n)
     time_s = np.zeros(n)
     range_m = np.full(n, np.nan)
@@ -66,13 +78,33 @@ def track_sequence(
     for i in range(k, n):
         frame = seq.frame(i, wanted)
         t0 = time.perf_counter()
-        res = tracker.initialize(frame, init, seq.meta) if i == k else tracker.track(frame)
+        res = tracker.initialize(frame, start, seq.meta) if i == k else tracker.track(frame)
         time_s[i] = time.perf_counter() - t0
         boxes[i], score[i] = res.box_xywh, res.score
         range_m[i], bearing[i] = res.range_m, res.bearing_rad
         if on_frame is not None:
             on_frame(1)
     return SequenceResult(boxes, score, time_s, range_m, bearing)
+
+
+def _proposal_start(
+    seq: TrackSequence, first: int, mode: str, on_start: Callable[[int, Proposal], None] | None
+) -> tuple[int, np.ndarray]:
+    """The first frame from ``first`` on with a person proposal, and the box ``mode`` picks."""
+    wanted = tuple(m for m in ("tir", "depth") if seq.has(m))
+    size = (seq.meta.width, seq.meta.height)
+    for i in range(first, len(seq)):
+        frame = seq.frame(i, wanted)
+        if frame.tir is None:
+            break
+        chosen = choose_proposal(
+            thermal_proposals(frame.tir, frame.depth_m, seq.meta.camera), mode, size
+        )
+        if chosen is not None:
+            if on_start is not None:
+                on_start(i, chosen)
+            return i, chosen.box_xywh.astype(np.float64)
+    raise ValueError(f"{seq.path or seq.name}: --init {mode}: no person found in any frame")
 
 
 @dataclass
@@ -83,6 +115,8 @@ class RunSummary:
     skipped: list[str] = field(default_factory=list)
     frames: int = 0
     seconds: float = 0.0
+    #: ``--init``: sequence → (start frame, chosen box, its depth in m or NaN)
+    starts: dict[str, tuple[int, list[float], float]] = field(default_factory=dict)
 
     @property
     def fps(self) -> float:
@@ -105,14 +139,22 @@ def _worker_init(spec: TrackerSpec, threads: int) -> None:
     _WORKER_TRACKER = build_tracker(spec)
 
 
-def _worker_run(seq_path: str, out_dir: str) -> tuple[str, int, float]:
+def _worker_run(
+    seq_path: str, out_dir: str, init: str | None = None
+) -> tuple[str, int, float, tuple[int, list[float], float] | None]:
     from tirdtrack.io.dataset import open_sequence
 
     assert _WORKER_TRACKER is not None
     seq = open_sequence(seq_path)
-    res = track_sequence(_WORKER_TRACKER, seq)
+    started: list[tuple[int, list[float], float]] = []
+    res = track_sequence(
+        _WORKER_TRACKER,
+        seq,
+        init=init,
+        on_start=lambda i, p: started.append((i, p.box_xywh.tolist(), p.depth_m)),
+    )
     write_results(out_dir, seq.name, res)
-    return seq.name, len(seq), _seconds(res)
+    return seq.name, len(seq), _seconds(res), started[0] if started else None
 
 
 def run_dataset(
@@ -122,6 +164,7 @@ def run_dataset(
     workers: int = 1,
     overwrite: bool = False,
     progress: bool = True,
+    init: str | None = None,
 ) -> RunSummary:
     """Track every sequence and write its result files into ``out_dir``.
 
@@ -132,6 +175,9 @@ def run_dataset(
         workers: parallel processes over sequences (1 = in this process).
         overwrite: track sequences that already have complete results again.
         progress: show a tqdm bar over frames.
+        init: start without the ground-truth box, on the person proposal this picks
+            (``nearest``, ``center``, ``largest``; see :func:`track_sequence`); the choices are
+            in the summary's ``starts``.
     """
     from tqdm import tqdm
 
@@ -152,7 +198,11 @@ def run_dataset(
         if workers <= 1 or len(todo) <= 1:
             tracker = build_tracker(spec)
             for seq in todo:
-                res = track_sequence(tracker, seq, bar.update)
+
+                def started(i: int, p: Proposal, name: str = seq.name) -> None:
+                    summary.starts[name] = (i, p.box_xywh.tolist(), p.depth_m)
+
+                res = track_sequence(tracker, seq, bar.update, init, started)
                 write_results(out, seq.name, res)
                 summary.tracked.append(seq.name)
                 summary.frames += len(seq)
@@ -173,9 +223,11 @@ def run_dataset(
             with ProcessPoolExecutor(
                 workers, mp_context=ctx, initializer=_worker_init, initargs=(spec, threads)
             ) as pool:
-                futures = [pool.submit(_worker_run, str(s.path), str(out)) for s in todo]
+                futures = [pool.submit(_worker_run, str(s.path), str(out), init) for s in todo]
                 for fut in as_completed(futures):
-                    name, n, seconds = fut.result()
+                    name, n, seconds, start = fut.result()
+                    if start is not None:
+                        summary.starts[name] = start
                     bar.update(n)
                     summary.tracked.append(name)
                     summary.frames += n
