@@ -13,6 +13,12 @@ and the IoU of the first reported box (the start box: the ground truth, or the p
 by ``--init``) for several result folders on one dataset, as Markdown::
 
     python benchmarks/fit_longterm.py table --dataset cache/sim/test TIR-D=res/tird LT=res/tird_lt
+
+``speed``: median time of a normal and of a re-detection frame (one thread) and the overall
+frames/s of the tracker with the given options::
+
+    python benchmarks/fit_longterm.py speed --model src/tirdtrack/assets/tird_fast.safetensors \
+        --dataset cache/sim/test --opt redetect=true
 """
 
 from __future__ import annotations
@@ -65,7 +71,11 @@ def fit(args: argparse.Namespace) -> int:
     parts = [_labels(r, args.iou) for r in runs]
     scores = np.concatenate([p[0] for p in parts])
     right = np.concatenate([p[1] for p in parts])
-    knots = calibration_knots(scores, right, args.knots)
+    if args.apply:
+        knots = tuple(float(v) for v in args.apply.split(","))
+        print("applying the given knots (out-of-sample check)")
+    else:
+        knots = calibration_knots(scores, right, args.knots)
     cal = apply_knots(scores, knots)
     ece_raw = expected_calibration_error(scores, right)
     ece_cal = expected_calibration_error(cal, right)
@@ -73,7 +83,8 @@ def fit(args: argparse.Namespace) -> int:
     cal_runs = [replace(r, confidence=apply_knots(r.confidence, knots)) for r in runs]
     cal_lt = _lt(cal_runs)
     print(f"{len(runs)} sequences, {len(scores)} frames, {right.mean():.3f} of them right")
-    print(f"ECE raw {ece_raw:.3f} -> calibrated {ece_cal:.3f} (in-sample, 10 bins)")
+    where = "given knots" if args.apply else "in-sample"
+    print(f"ECE raw {ece_raw:.3f} -> calibrated {ece_cal:.3f} ({where}, 10 bins)")
     print(f"VOT-LT raw        Pr {raw_lt[0]:.3f} Re {raw_lt[1]:.3f} F {raw_lt[2]:.3f}")
     print(f"VOT-LT calibrated Pr {cal_lt[0]:.3f} Re {cal_lt[1]:.3f} F {cal_lt[2]:.3f}")
     flat = ",".join(f"{v:g}" for v in knots)
@@ -161,6 +172,49 @@ def table(args: argparse.Namespace) -> int:
     return 0
 
 
+def speed(args: argparse.Namespace) -> int:
+    """Per-frame time of normal and re-detection frames (one thread), and the overall fps."""
+    import time
+
+    import torch
+
+    from tirdtrack.io.dataset import open_path
+    from tirdtrack.track.registry import TrackerSpec, build_tracker
+
+    torch.set_num_threads(1)
+    opts = dict(_option(o) for o in args.opt)
+    tracker = build_tracker(TrackerSpec("net", args.model, "cpu", opts))
+    lt = getattr(tracker, "_longterm", None)
+    normal, redet = [], []
+    for seq in open_path(args.dataset)[: args.sequences]:
+        wanted = tuple(m for m in (*tracker.modalities, "depth") if seq.has(m))
+        tracker.initialize(seq.frame(0, wanted), seq.gt_xywh[0], seq.meta)
+        for i in range(1, len(seq)):
+            frame = seq.frame(i, wanted)
+            before = lt.redetections if lt is not None else 0
+            t0 = time.perf_counter()
+            tracker.track(frame)
+            dt = time.perf_counter() - t0
+            (redet if lt is not None and lt.redetections > before else normal).append(dt)
+    all_t = np.array(normal + redet)
+    print(f"frames {len(all_t)}, re-detection frames {len(redet)}")
+    print(f"normal frame median {1e3 * np.median(normal):.1f} ms")
+    if redet:
+        ratio = np.median(redet) / np.median(normal)
+        print(
+            f"re-detection frame median {1e3 * np.median(redet):.1f} ms, "
+            f"max {1e3 * np.max(redet):.1f} ms: {ratio:.2f}x a normal frame"
+        )
+    print(f"overall {len(all_t) / all_t.sum():.1f} frames/s (tracker time, 1 thread)")
+    return 0
+
+
+def _option(text: str) -> tuple[str, object]:
+    from tirdtrack.cli.track_cmd import _option as parse
+
+    return parse(text)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -170,11 +224,17 @@ def main(argv: list[str] | None = None) -> int:
     f.add_argument("--knots", type=int, default=10)
     f.add_argument("--iou", type=float, default=0.5, help="IoU that makes a frame right")
     f.add_argument("--png", type=Path, help="reliability diagram")
+    f.add_argument("--apply", help="score the given knots x0,y0,x1,... instead of fitting")
     t = sub.add_parser("table", help="per-scenario AO, AO / F overall, start IoU")
     t.add_argument("--dataset", type=Path, required=True)
     t.add_argument("results", nargs="+", help="NAME=RESULTS or a results folder")
+    sp = sub.add_parser("speed", help="cost of a re-detection frame against a normal one")
+    sp.add_argument("--model", type=Path, required=True)
+    sp.add_argument("--dataset", type=Path, required=True)
+    sp.add_argument("--sequences", type=int, default=2)
+    sp.add_argument("--opt", action="append", default=[], metavar="KEY=VALUE")
     args = p.parse_args(argv)
-    return fit(args) if args.cmd == "fit" else table(args)
+    return {"fit": fit, "table": table, "speed": speed}[args.cmd](args)
 
 
 if __name__ == "__main__":

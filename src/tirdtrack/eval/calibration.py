@@ -59,11 +59,12 @@ def isotonic_fit(scores: np.ndarray, labels: np.ndarray) -> tuple[np.ndarray, np
 def calibration_knots(
     scores: np.ndarray, labels: np.ndarray, max_knots: int = 12
 ) -> tuple[float, ...]:
-    """At most ``max_knots`` ``(x, y)`` knots of the isotonic fit, flat ``(x0, y0, x1, ...)``.
+    """At most ``max_knots + 2`` ``(x, y)`` knots of the isotonic fit, flat ``(x0, y0, ...)``.
 
     The sorted scores are cut into ``max_knots`` groups of equal count; each knot is a group's
     mean score and the mean of the isotonic fit over it (monotone because the fit is), so the
-    knots are densest where the scores are. Values are rounded to 4 decimals.
+    knots are densest where the scores are; the lowest and the highest score close the curve
+    with the fit's value there. Values are rounded to 4 decimals.
     """
     s = np.asarray(scores, dtype=np.float64).ravel()
     _, y, count = isotonic_fit(scores, labels)
@@ -72,8 +73,12 @@ def calibration_knots(
     groups = [
         g for g in np.array_split(np.arange(len(s)), max(1, min(max_knots, len(s)))) if len(g)
     ]
-    kx = np.round([s[g].mean() for g in groups], 4)
-    ky = np.round(np.maximum.accumulate([fitted[g].mean() for g in groups]), 4)
+    # the ends of the score range with the fit there, so scores beyond the outer groups' means
+    # (an absent target's near-zero peak) are not clamped to a group's average
+    kx = np.round([s[0], *(s[g].mean() for g in groups), s[-1]], 4)
+    ky = np.round(
+        np.maximum.accumulate([fitted[0], *(fitted[g].mean() for g in groups), fitted[-1]]), 4
+    )
     # equal scores in two groups (or rounding) merge knots: keep strictly increasing x
     mono = np.concatenate([[True], np.diff(kx) > 0])
     kx, ky = kx[mono], ky[mono]

@@ -15,7 +15,8 @@ threshold for ``after`` frames, :class:`LongTerm` looks beyond that window:
    each (same template, same Hanning and depth windows). A frame therefore costs at most ``1 + k``
    network steps plus the proposals (``k = 2``: under 3 × a normal frame).
 4. **Decision.** The candidate with the best ``network score × prior`` is taken when its network
-   score clears the lost threshold; the tracker then returns to local tracking from its box.
+   score clears the lost threshold and its box is not on a remembered distractor; the tracker
+   then returns to local tracking from its box.
 
 **Distractor memory.** Every ``NetTracker`` frame on which the target is confidently tracked, the
 proposals that do not overlap the target box are other people (or warm objects); each is kept as a
@@ -351,6 +352,8 @@ class LongTerm:
                 continue
             box = box_from_crop(box_norm.astype(np.float64), params)
             box = clip_box_margin(box, width, height, tracker._margin())
+            if self.suspect(tracker, frame, box):
+                continue  # the network confirms someone, but it is a remembered distractor
             total = score * self._prior(p, lost)
             if score >= tracker.lost_threshold and (best is None or total > best[0]):
                 best = (total, box, score)
