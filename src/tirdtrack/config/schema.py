@@ -224,6 +224,8 @@ class TrackConfig:
         redetect_after: lost frames before re-detection starts (>= 1).
         redetect_k: proposals verified per re-detection frame (>= 1; a frame then costs up to
             1 + k network steps).
+        redetect_threshold: raw presence score a re-detected candidate needs (stricter than
+            ``lost_threshold``: adopting the wrong person is worse than waiting a frame).
         distractor_memory: remember the other people in view (proposals beside the confident
             target) and treat a box that jumps onto one of them as lost.
         score_calibration: flat ``(x0, y0, x1, y1, ...)`` knots mapping the raw presence score
@@ -244,6 +246,7 @@ class TrackConfig:
     redetect: bool = False
     redetect_after: int = 5
     redetect_k: int = 2
+    redetect_threshold: float = 0.35
     distractor_memory: bool = False
     score_calibration: tuple[float, ...] = ()
 

@@ -110,6 +110,7 @@ class NetTracker(Tracker):
         redetect: bool = False,
         redetect_after: int = 5,
         redetect_k: int = 2,
+        redetect_threshold: float = 0.35,
         distractor_memory: bool = False,
         score_calibration: tuple[float, ...] = (),
     ) -> None:
@@ -162,6 +163,7 @@ class NetTracker(Tracker):
                 k=redetect_k,
                 distractors=distractor_memory,
                 calibration=PresenceCalibration(tuple(score_calibration)),
+                accept=redetect_threshold,
             )
 
     def _inputs(

@@ -14,9 +14,11 @@ threshold for ``after`` frames, :class:`LongTerm` looks beyond that window:
    window already searched are verified: the network's normal search step on a crop centred on
    each (same template, same Hanning and depth windows). A frame therefore costs at most ``1 + k``
    network steps plus the proposals (``k = 2``: under 3 × a normal frame).
-4. **Decision.** The candidate with the best ``network score × prior`` is taken when its network
-   score clears the lost threshold and its box is not on a remembered distractor; the tracker
-   then returns to local tracking from its box.
+4. **Decision.** The candidate with the best ``network score × prior`` is taken when its raw
+   network score reaches ``redetect_threshold`` (0.35 for the shipped TIR-D: a calibrated
+   P(right) of about 0.8 on val), its depth, where known, lies within ``0.5 m + 0.05 m`` per lost
+   frame (at most 2.5 m) of the target's last one, and its box is not on a remembered distractor;
+   the tracker then returns to local tracking from its box.
 
 **Distractor memory.** Every ``NetTracker`` frame on which the target is confidently tracked, the
 proposals that do not overlap the target box are other people (or warm objects); each is kept as a
@@ -57,6 +59,8 @@ _PRIOR_FLOOR = 0.25
 #: per-frame growth of the depth tolerance while lost (2.5 m/s at 25 fps)
 _DEPTH_GROWTH_M = 0.1
 _DEPTH_BASE_M = 0.3
+#: the hard depth gate of a re-detected box: base, growth per lost frame, cap (m)
+_GATE_BASE_M, _GATE_GROWTH_M, _GATE_MAX_M = 0.5, 0.05, 2.5
 #: per-frame growth of the motion tolerance while lost, in box diagonals
 _MOTION_GROWTH = 0.2
 
@@ -207,6 +211,8 @@ class LongTerm:
         calibration: raw → reported presence score.
         ambiguity: a second heat-map peak of at least this share of the first makes a frame
             ambiguous (no template update).
+        accept: raw network score a re-detected candidate needs (stricter than the lost
+            threshold: adopting the wrong person is worse than waiting a frame).
     """
 
     def __init__(
@@ -218,6 +224,7 @@ class LongTerm:
         distractors: bool = False,
         calibration: PresenceCalibration | None = None,
         ambiguity: float = 0.7,
+        accept: float = 0.35,
     ) -> None:
         if after < 1 or k < 1 or every < 1:
             raise ValueError(
@@ -230,6 +237,7 @@ class LongTerm:
         self.distractors = DistractorMemory() if distractors else None
         self.calibration = calibration or PresenceCalibration()
         self.ambiguity = float(ambiguity)
+        self.accept = float(accept)
         #: last confident target box and depth (re-detection's priors)
         self.last_box: np.ndarray | None = None
         self.last_depth = math.nan
@@ -315,6 +323,18 @@ class LongTerm:
             prior *= 1.0 - (1.0 - _PRIOR_FLOOR) * self.distractors.match(p.box_xywh, p.depth_m)
         return prior
 
+    def _depth_ok(self, tracker: Any, frame: Frame, box: np.ndarray, lost: int) -> bool:
+        """Where both are known, the candidate's depth must lie within ``0.5 m + 0.05 m`` per
+        lost frame (at most 2.5 m) of the target's last one: a person at another range is
+        someone else, however alike they look."""
+        if not math.isfinite(self.last_depth) or frame.depth_m is None or tracker.camera is None:
+            return True
+        loc = localize(box, frame.depth_m, tracker.camera, prior_depth_m=self.last_depth)
+        if not loc.valid:
+            return True
+        tol = min(_GATE_BASE_M + _GATE_GROWTH_M * lost, _GATE_MAX_M)
+        return abs(loc.depth_m - self.last_depth) <= tol
+
     def recover(
         self, tracker: Any, frame: Frame, lost: int, searched: Any
     ) -> tuple[np.ndarray, float] | None:
@@ -355,7 +375,11 @@ class LongTerm:
             if self.suspect(tracker, frame, box):
                 continue  # the network confirms someone, but it is a remembered distractor
             total = score * self._prior(p, lost)
-            if score >= tracker.lost_threshold and (best is None or total > best[0]):
+            if not self._depth_ok(tracker, frame, box, lost):
+                continue
+            if score >= max(self.accept, tracker.lost_threshold) and (
+                best is None or total > best[0]
+            ):
                 best = (total, box, score)
         if best is None:
             return None
