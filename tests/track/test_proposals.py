@@ -97,8 +97,13 @@ def test_a_cool_body_is_grown_from_its_warm_head_by_hysteresis() -> None:
     props = thermal_proposals(tir, depth, CAMERA, blur_px=0.0)  # k_low 1.5
     body = max(props, key=lambda p: p.box_xywh[3])
     np.testing.assert_allclose(body.box_xywh, [40, 60, 12, 48], atol=2.0)
-    heads = thermal_proposals(tir, depth, CAMERA, blur_px=0.0, k_low=3.0)
+    heads = thermal_proposals(tir, blur_px=0.0, k_low=3.0)
     assert max(p.box_xywh[3] for p in heads) <= 9  # a single threshold finds the head only
+    # ... and the LiDAR returns at the head's depth grow it over the body, down to where a
+    # 2.1 m person's feet would be: 2.1 * 56.25 / 3.1 = 38 px below the top (the returns are
+    # on every 4th row, the last one inside at row 96)
+    grown = thermal_proposals(tir, depth, CAMERA, blur_px=0.0, k_low=3.0)
+    np.testing.assert_allclose(grown[0].box_xywh, [40, 60, 12, 37], atol=1.0)
 
 
 def test_a_uniform_frame_has_no_proposals() -> None:

@@ -26,7 +26,10 @@ and OpenCV; depth is read only for the few best candidates).
    hidden and tall people stay plausible; a 30 cm radiator or a 4 m wall does not).
 4. **Depth.** A blob's depth is the median LiDAR return on its own warm pixels (the body, never the
    wall behind it) plus 0.1 m to the body centre, as :func:`tirdtrack.track.localize.localize`
-   reports; NaN without depth, a camera, or a return on the blob.
+   reports; NaN without depth, a camera, or a return on the blob. Its box is then grown over the
+   returns at that depth below and beside it (a warm head above clothing as cool as the room:
+   the LiDAR sees the whole body at one range), and aspect and metric height are scored on the
+   grown box.
 """
 
 from __future__ import annotations
@@ -235,12 +238,51 @@ def thermal_proposals(
     )
     depth = gdepth[ok] + _BODY_HALF_DEPTH_M
     if with_depth:
-        assert camera is not None
+        assert camera is not None and depth_m is not None
+        cand = _grow_by_depth(cand, depth, np.asarray(depth_m, np.float32), camera.fy)
+        aspect_ok = cand[:, 3] / np.maximum(cand[:, 2], 1.0)
+        score = np.tanh(z / (2.0 * k_low)) * np.exp(
+            -0.5 * ((np.log(aspect_ok) - math.log(_ASPECT)) / _ASPECT_SIGMA) ** 2
+        )
         tall_m = cand[:, 3] * depth / camera.fy
         plaus = np.exp(-0.5 * (np.log(tall_m / _HEIGHT_M) / _HEIGHT_SIGMA) ** 2)
         score = score * np.where(np.isfinite(depth), plaus, 1.0)
     order = np.argsort(-score, kind="stable")[:max_proposals]
     return [Proposal(cand[i].copy(), float(score[i]), float(depth[i]), float(z[i])) for i in order]
+
+
+def _grow_by_depth(
+    boxes: np.ndarray, depth_body: np.ndarray, depth_m: np.ndarray, fy: float
+) -> np.ndarray:
+    """Extend each blob's box over the LiDAR returns at its depth below and beside it.
+
+    Clothing is often no warmer than the room, so a blob may be only a head or a torso; the
+    LiDAR sees the whole body at one range. Returns within 0.3 m of the blob's surface, in the
+    columns of the box widened by its width on each side and in the rows from its top down
+    to a 2.1 m tall person's feet, give the body's extent (never smaller than the blob); when
+    they span the whole widened band they are a wall or a floor, and the box stays.
+    """
+    out = boxes.copy()
+    height, width = depth_m.shape
+    for i, (x, y, w, h) in enumerate(boxes):
+        d = depth_body[i]
+        if not math.isfinite(d) or d <= 0:
+            continue
+        x0 = int(max(0, math.floor(x - w)))
+        x1 = int(min(width, math.ceil(x + 2 * w)))
+        y0 = int(max(0, math.floor(y)))
+        y1 = int(min(height, math.ceil(y + 2.1 * fy / d)))
+        sub = depth_m[y0:y1, x0:x1]
+        near = (sub > 0) & (np.abs(sub - (d - _BODY_HALF_DEPTH_M)) <= 0.3)
+        rows, cols = np.nonzero(near)
+        # returns at that depth across the whole widened band are a wall or a floor the blob
+        # sits on (a radiator), not a body standing in front of its background
+        if not len(rows) or (cols.min() == 0 and cols.max() == sub.shape[1] - 1):
+            continue
+        nx0, nx1 = min(x, x0 + cols.min()), max(x + w, x0 + cols.max() + 1)
+        ny1 = max(y + h, y0 + rows.max() + 1)
+        out[i] = [nx0, y, nx1 - nx0, ny1 - y]
+    return out
 
 
 def _label_medians(labels: np.ndarray, depth: np.ndarray, ids: np.ndarray) -> np.ndarray:
