@@ -199,3 +199,40 @@ def test_redetection_refuses_a_confirmed_candidate_at_another_range() -> None:
     for i in range(1, len(centers)):
         box = tracker.track(_walker_frame(i, centers[i])).box_xywh
     assert box[0] < 30 and lt.recovered == 0 and lt.verified > 0
+
+
+class CountNet(WarmNet):
+    """Like ``WarmNet``, but its confidence grows with the warm area it sees: logit
+    ``(n - 40) / 40`` for ``n`` warm crop pixels (a 16 x 6 warm strip: ~0.8, the walker: ~0.99)."""
+
+    def forward_search(self, cache, search, mask=None):
+        out = super().forward_search(cache, search, mask)
+        n = int((search["tir"][0, 0].numpy() > 0.5).sum())
+        out["score_logits"] = torch.tensor([(n - 40) / 40.0])
+        return out
+
+
+def _strip_frame(i: int) -> Frame:
+    """The walker at x = 75 and a warm 16 x 6 strip (no person: too flat to be proposed)."""
+    frame = _walker_frame(i, 75.0)
+    assert frame.tir is not None
+    tir = frame.tir.astype(np.float64)
+    tir[10:16, 10:26] += 600.0
+    frame.tir = tir.astype(np.uint16)
+    return frame
+
+
+@pytest.mark.parametrize("redetect", [False, True])
+def test_an_unsupported_confident_box_is_challenged_by_a_person_proposal(redetect: bool) -> None:
+    net = CountNet()
+    tracker = NetTracker(net, ENC, lost_threshold=0.1, redetect=redetect, redetect_after=3)
+    strip = np.array([10.0, 10.0, 16.0, 6.0])
+    tracker.initialize(_strip_frame(0), strip, blob_meta("s", 8))
+    for i in range(1, 8):
+        box = tracker.track(_strip_frame(i)).box_xywh
+    walker = np.array([70.0, 22.0, 10.0, 24.0])
+    iou = float(box_iou(box[None], walker[None])[0])
+    if redetect:
+        assert iou > 0.8 and tracker._longterm is not None and tracker._longterm.recovered == 1
+    else:
+        assert iou == 0.0

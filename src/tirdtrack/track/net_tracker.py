@@ -261,6 +261,11 @@ class NetTracker(Tracker):
                 return self._state.copy(), self._report(reported)
             box, score = found
             out = {}
+        elif lt is not None and lt.redetect:  # long-term: challenge an unsupported box
+            found = lt.challenge(self, frame, box, score, params)
+            if found is not None:
+                box, score = found
+                out = {}
         self._lost = 0
         self._state = box
         if self.depth_window_m > 0:

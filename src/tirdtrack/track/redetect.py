@@ -20,6 +20,12 @@ threshold for ``after`` frames, :class:`LongTerm` looks beyond that window:
    frame (at most 2.5 m) of the target's last one, and its box is not on a remembered distractor;
    the tracker then returns to local tracking from its box.
 
+**Challenges.** A network can follow a warm cabinet with a confident score after the person left
+(the heat-map peak says "warm and template-like", not "this person"). When no person proposal has
+supported the confident local box for ``after`` frames, the same verification runs on the other
+proposals, and one the network scores above both ``redetect_threshold`` and the local box (by
+0.05) takes over; the local box is kept otherwise.
+
 **Distractor memory.** Every ``NetTracker`` frame on which the target is confidently tracked, the
 proposals that do not overlap the target box are other people (or warm objects); each is kept as a
 track (centre, velocity, depth, age), associated frame to frame by nearest centre. A crossing person
@@ -247,12 +253,15 @@ class LongTerm:
         self.redetections = 0
         self.verified = 0
         self.recovered = 0
+        #: consecutive confident frames whose box no person proposal supports
+        self.unsupported = 0
 
     # -- per-frame bookkeeping ---------------------------------------------------------------
     def reset(self, box: np.ndarray, depth_m: float | None) -> None:
         self.last_box = np.asarray(box, dtype=np.float64).copy()
         self.last_depth = math.nan if depth_m is None else float(depth_m)
         self._proposals = None
+        self.unsupported = 0
         if self.distractors is not None:
             self.distractors.reset()
 
@@ -347,6 +356,48 @@ class LongTerm:
         if not props:
             return None
         self.redetections += 1
+        found = self._verify(tracker, frame, props, lost, searched, self.accept)
+        if found is not None:
+            self.recovered += 1
+        return found
+
+    def challenge(
+        self, tracker: Any, frame: Frame, box: np.ndarray, score: float, searched: Any
+    ) -> tuple[np.ndarray, float] | None:
+        """The local box is confident but may be on a warm object: when no person proposal has
+        supported it for ``after`` frames, verify the other proposals, and return one the
+        network scores higher than the local box (and at least ``accept``), else ``None``."""
+        props = self.proposals(tracker, frame)
+        c = _center(box)
+        supported = any(
+            float(box_iou(p.box_xywh[None], box[None])[0]) >= 0.3
+            or (
+                p.box_xywh[0] <= c[0] <= p.box_xywh[0] + p.box_xywh[2]
+                and p.box_xywh[1] <= c[1] <= p.box_xywh[1] + p.box_xywh[3]
+            )
+            for p in props
+        )
+        self.unsupported = 0 if supported else self.unsupported + 1
+        if not self.due(self.unsupported) or not props:
+            return None
+        self.redetections += 1
+        found = self._verify(
+            tracker, frame, props, self.unsupported, searched, max(self.accept, score + 0.05)
+        )
+        if found is not None:
+            self.recovered += 1
+            self.unsupported = 0
+        return found
+
+    def _verify(
+        self,
+        tracker: Any,
+        frame: Frame,
+        props: list[Proposal],
+        lost: int,
+        searched: Any,
+        accept: float,
+    ) -> tuple[np.ndarray, float] | None:
         x0, y0 = searched.x1, searched.y1
         side = searched.crop_size
         ranked = sorted(props, key=lambda p: -p.score * self._prior(p, lost))
@@ -374,14 +425,9 @@ class LongTerm:
             box = clip_box_margin(box, width, height, tracker._margin())
             if self.suspect(tracker, frame, box):
                 continue  # the network confirms someone, but it is a remembered distractor
-            total = score * self._prior(p, lost)
             if not self._depth_ok(tracker, frame, box, lost):
                 continue
-            if score >= max(self.accept, tracker.lost_threshold) and (
-                best is None or total > best[0]
-            ):
+            total = score * self._prior(p, lost)
+            if score >= max(accept, tracker.lost_threshold) and (best is None or total > best[0]):
                 best = (total, box, score)
-        if best is None:
-            return None
-        self.recovered += 1
-        return best[1], best[2]
+        return None if best is None else (best[1], best[2])
