@@ -227,8 +227,9 @@ def test_an_unsupported_confident_box_is_challenged_by_a_person_proposal(redetec
     net = CountNet()
     tracker = NetTracker(net, ENC, lost_threshold=0.1, redetect=redetect, redetect_after=3)
     strip = np.array([10.0, 10.0, 16.0, 6.0])
-    tracker.initialize(_strip_frame(0), strip, blob_meta("s", 8))
-    for i in range(1, 8):
+    tracker.initialize(_strip_frame(0), strip, blob_meta("s", 12))
+    # support is checked on frames 5 and 10: unsupported for 5 frames at 5, challenged there
+    for i in range(1, 12):
         box = tracker.track(_strip_frame(i)).box_xywh
     walker = np.array([70.0, 22.0, 10.0, 24.0])
     iou = float(box_iou(box[None], walker[None])[0])

@@ -223,7 +223,7 @@ class TrackConfig:
             from the best one the network confirms.
         redetect_after: lost frames before re-detection starts (>= 1).
         redetect_k: proposals verified per re-detection frame (>= 1; a frame then costs up to
-            1 + k network steps).
+            1 + k network steps plus the proposals; 1 keeps it under 3 x a normal frame).
         redetect_threshold: raw presence score a re-detected candidate needs (stricter than
             ``lost_threshold``: adopting the wrong person is worse than waiting a frame).
         distractor_memory: remember the other people in view (proposals beside the confident
@@ -245,7 +245,7 @@ class TrackConfig:
     depth_window_m: float = 0.0
     redetect: bool = False
     redetect_after: int = 5
-    redetect_k: int = 2
+    redetect_k: int = 1
     redetect_threshold: float = 0.35
     distractor_memory: bool = False
     score_calibration: tuple[float, ...] = ()

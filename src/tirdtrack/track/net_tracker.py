@@ -109,7 +109,7 @@ class NetTracker(Tracker):
         rgb_source: str = "rgb",
         redetect: bool = False,
         redetect_after: int = 5,
-        redetect_k: int = 2,
+        redetect_k: int = 1,
         redetect_threshold: float = 0.35,
         distractor_memory: bool = False,
         score_calibration: tuple[float, ...] = (),

@@ -13,7 +13,8 @@ threshold for ``after`` frames, :class:`LongTerm` looks beyond that window:
 3. **Verification.** The ``k`` best by ``person score × prior`` that do not lie inside the local
    window already searched are verified: the network's normal search step on a crop centred on
    each (same template, same Hanning and depth windows). A frame therefore costs at most ``1 + k``
-   network steps plus the proposals (``k = 2``: under 3 × a normal frame).
+   network steps plus the proposals (default ``k = 1``; ``k = 2`` measured 3.25 × a normal frame
+   on a heavily loaded CPU, over the issue's 3 × budget).
 4. **Decision.** The candidate with the best ``network score × prior`` is taken when its raw
    network score reaches ``redetect_threshold`` (0.35 for the shipped TIR-D: a calibrated
    P(right) of about 0.8 on val), its depth, where known, lies within ``0.5 m + 0.05 m`` per lost
@@ -22,7 +23,8 @@ threshold for ``after`` frames, :class:`LongTerm` looks beyond that window:
 
 **Challenges.** A network can follow a warm cabinet with a confident score after the person left
 (the heat-map peak says "warm and template-like", not "this person"). When no person proposal has
-supported the confident local box for ``after`` frames, the same verification runs on the other
+supported the confident local box for ``after`` frames (checked every 5th frame: the proposals
+cost about as much as a network step), the same verification runs on the other
 proposals, and one the network scores above both ``redetect_threshold`` and the local box (by
 0.05) takes over; the local box is kept otherwise.
 
@@ -67,6 +69,8 @@ _DEPTH_GROWTH_M = 0.1
 _DEPTH_BASE_M = 0.3
 #: the hard depth gate of a re-detected box: base, growth per lost frame, cap (m)
 _GATE_BASE_M, _GATE_GROWTH_M, _GATE_MAX_M = 0.5, 0.05, 2.5
+#: confident frames are checked for a supporting person proposal every this many frames
+_SUPPORT_EVERY = 5
 #: per-frame growth of the motion tolerance while lost, in box diagonals
 _MOTION_GROWTH = 0.2
 
@@ -225,7 +229,7 @@ class LongTerm:
         self,
         redetect: bool = True,
         after: int = 5,
-        k: int = 2,
+        k: int = 1,
         every: int = 1,
         distractors: bool = False,
         calibration: PresenceCalibration | None = None,
@@ -367,6 +371,8 @@ class LongTerm:
         """The local box is confident but may be on a warm object: when no person proposal has
         supported it for ``after`` frames, verify the other proposals, and return one the
         network scores higher than the local box (and at least ``accept``), else ``None``."""
+        if frame.index % _SUPPORT_EVERY:
+            return None  # proposals cost about a network step: check the support now and then
         props = self.proposals(tracker, frame)
         c = _center(box)
         supported = any(
@@ -377,8 +383,8 @@ class LongTerm:
             )
             for p in props
         )
-        self.unsupported = 0 if supported else self.unsupported + 1
-        if not self.due(self.unsupported) or not props:
+        self.unsupported = 0 if supported else self.unsupported + _SUPPORT_EVERY
+        if not self.redetect or self.unsupported < self.after or not props:
             return None
         self.redetections += 1
         found = self._verify(
