@@ -128,7 +128,8 @@ def thermal_proposals(
         k_sigma: a blob needs pixels this many robust spreads above the median (skin).
         k_low: and spans the connected pixels at least this many spreads above it (clothing);
             ``k_low = k_sigma`` is a single threshold.
-        min_height_px: smaller blobs are noise or far away.
+        min_height_px: smaller blobs are noise or far away (at least 4 % of the frame height
+            is required in any case: 8 px at 192 rows, 19 at 480).
         max_proposals: at most this many are returned (and localised in depth).
         blur_px: Gaussian sigma before thresholding (sensor noise); 0 = none.
 
@@ -222,7 +223,7 @@ def thermal_proposals(
     aspect = gh / np.maximum(gw, 1.0)
     fill = gpix / np.maximum(gw * gh, 1.0)
     ok = (
-        (gh * scale >= min_height_px)
+        (gh * scale >= max(min_height_px, 0.04 * full_h))
         & (aspect >= 0.6)
         & (aspect <= 6.0)
         & (fill >= 0.25)
