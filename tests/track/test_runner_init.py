@@ -62,3 +62,11 @@ def test_cli_track_init_prints_the_chosen_person(blob_dataset, tmp_path: Path, c
     assert main([*args, "--no-progress", "--init", "nearest"]) == 0
     text = capsys.readouterr().out
     assert "walk0: --init nearest chose the person at [" in text and "at 3.10 m in frame 0" in text
+
+
+def test_cli_options_read_a_comma_list_of_numbers_as_a_list() -> None:
+    from tirdtrack.cli.track_cmd import _option
+
+    assert _option("score_calibration=0,0,0.4,0.9") == ("score_calibration", [0.0, 0.0, 0.4, 0.9])
+    assert _option("threshold=otsu") == ("threshold", "otsu")
+    assert _option("names=a,b") == ("names", "a,b")

@@ -19,6 +19,11 @@ def _option(text: str) -> tuple[str, object]:
     low = raw.strip().lower()
     if low in ("true", "false"):
         value = low == "true"
+    elif "," in raw:  # a list of numbers, e.g. score_calibration=0,0,0.4,0.9,1,1
+        try:
+            value = [float(v) for v in raw.split(",")]
+        except ValueError:
+            value = raw
     else:
         for cast in (int, float):
             try:
@@ -67,7 +72,8 @@ def add_parser(
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="tracker option, e.g. --opt update_interval=25 --opt threshold=otsu; repeatable",
+        help="tracker option, e.g. --opt update_interval=25 --opt threshold=otsu (a comma "
+        "list of numbers is a list: --opt score_calibration=0,0,0.4,0.9,1,1); repeatable",
     )
     p.add_argument(
         "--config",
