@@ -237,3 +237,20 @@ def test_an_unsupported_confident_box_is_challenged_by_a_person_proposal(redetec
         assert iou > 0.8 and tracker._longterm is not None and tracker._longterm.recovered == 1
     else:
         assert iou == 0.0
+
+
+def test_a_second_peak_or_a_distractor_beside_the_box_makes_a_frame_ambiguous() -> None:
+    lt = LongTerm(redetect=False, distractors=True)
+    box = np.array([10.0, 20.0, 10.0, 24.0])
+    one = np.full((1, 6, 6), -6.0)
+    one[0, 1, 1] = 2.0
+    two = one.copy()
+    two[0, 4, 4] = 1.5  # sigmoid 0.82 against 0.88: 0.93 of the first
+    assert not lt.ambiguous({"center_logits": torch.tensor(one)}, box)
+    assert lt.ambiguous({"center_logits": torch.tensor(two)}, box)
+    assert lt.distractors is not None
+    lt.distractors.update([_prop(40.0, 5.0)], box)  # a person 25 px from the box centre
+    assert lt.ambiguous({}, box)
+    lt.distractors.update([_prop(40.0, 5.0)], box)
+    far = np.array([70.0, 20.0, 10.0, 24.0])
+    assert not lt.ambiguous({}, far + np.array([10.0, 0, 0, 0]))
