@@ -3,8 +3,9 @@
 The proposal stage of long-term tracking (issue 17): re-detection verifies the best of these with
 the network when the tracker has lost its target, the distractor memory keeps the ones that are
 not the target, and ``--init nearest|center|largest`` starts a tracker on one of them instead of a
-hand-drawn box. One frame costs about a millisecond at 256 × 192 (everything is vectorised numpy
-and OpenCV; depth is read only for the few best candidates).
+hand-drawn box. One 256 × 192 frame costs about an eighth of the shipped TIR-D's network step
+(measured interleaved with it, on a heavily loaded 2-core machine); everything is vectorised numpy
+and OpenCV.
 
 1. **Robust threshold with hysteresis.** People are warmer than most of an indoor scene, but the
    scene's level and spread change with the camera (raw counts, °C, 8-bit AGC): the background is

@@ -23,8 +23,8 @@ threshold for ``after`` frames, :class:`LongTerm` looks beyond that window:
 
 **Challenges.** A network can follow a warm cabinet with a confident score after the person left
 (the heat-map peak says "warm and template-like", not "this person"). When no person proposal has
-supported the confident local box for ``after`` frames (checked every 5th frame: the proposals
-cost about as much as a network step), the same verification runs on the other
+supported the confident local box for ``after`` frames (checked every 5th frame, so that normal
+frames rarely pay for the proposals), the same verification runs on the other
 proposals, and one the network scores above both ``redetect_threshold`` and the local box (by
 0.05) takes over; the local box is kept otherwise.
 
