@@ -372,7 +372,7 @@ class LongTerm:
         supported it for ``after`` frames, verify the other proposals, and return one the
         network scores higher than the local box (and at least ``accept``), else ``None``."""
         if frame.index % _SUPPORT_EVERY:
-            return None  # proposals cost about a network step: check the support now and then
+            return None  # normal frames should not all pay for the proposals
         props = self.proposals(tracker, frame)
         c = _center(box)
         supported = any(
