@@ -195,8 +195,9 @@ def test_redetection_refuses_a_confirmed_candidate_at_another_range() -> None:
     tracker.initialize(_walker_frame(0, 15.0), np.array([10.0, 22.0, 10.0, 24.0]), meta)
     lt = tracker._longterm
     assert lt is not None
-    lt.last_depth = 6.0  # as if the target had been followed at 6 m; the walker is at 3.1 m
     for i in range(1, len(centers)):
+        if i == 6:  # lost from here: as if the target had been at 6 m (the walker is at 3.1 m)
+            lt.last_depth = 6.0
         box = tracker.track(_walker_frame(i, centers[i])).box_xywh
     assert box[0] < 30 and lt.recovered == 0 and lt.verified > 0
 

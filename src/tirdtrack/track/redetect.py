@@ -284,6 +284,11 @@ class LongTerm:
     def confident(self, tracker: Any, frame: Frame, box: np.ndarray, depth_m: float | None) -> None:
         """The target was tracked confidently to ``box``: remember it, update the distractors."""
         self.last_box = box.copy()
+        if depth_m is None and frame.depth_m is not None and tracker.camera is not None:
+            # a tracker without the depth window: the priors and the gate still need a range
+            prior = self.last_depth if math.isfinite(self.last_depth) else None
+            loc = localize(box, frame.depth_m, tracker.camera, prior_depth_m=prior)
+            depth_m = loc.depth_m if loc.valid else None
         if depth_m is not None and math.isfinite(depth_m):
             self.last_depth = float(depth_m)
         if self.distractors is not None:
@@ -387,8 +392,15 @@ class LongTerm:
         if not self.redetect or self.unsupported < self.after or not props:
             return None
         self.redetections += 1
+        # no depth gate here: the range followed lately is the suspect object's own
         found = self._verify(
-            tracker, frame, props, self.unsupported, searched, max(self.accept, score + 0.05)
+            tracker,
+            frame,
+            props,
+            self.unsupported,
+            searched,
+            max(self.accept, score + 0.05),
+            gate=False,
         )
         if found is not None:
             self.recovered += 1
@@ -403,6 +415,7 @@ class LongTerm:
         lost: int,
         searched: Any,
         accept: float,
+        gate: bool = True,
     ) -> tuple[np.ndarray, float] | None:
         x0, y0 = searched.x1, searched.y1
         side = searched.crop_size
@@ -431,7 +444,7 @@ class LongTerm:
             box = clip_box_margin(box, width, height, tracker._margin())
             if self.suspect(tracker, frame, box):
                 continue  # the network confirms someone, but it is a remembered distractor
-            if not self._depth_ok(tracker, frame, box, lost):
+            if gate and not self._depth_ok(tracker, frame, box, lost):
                 continue
             total = score * self._prior(p, lost)
             if score >= max(accept, tracker.lost_threshold) and (best is None or total > best[0]):
