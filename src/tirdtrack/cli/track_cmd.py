@@ -51,7 +51,8 @@ def add_parser(
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="tracker option, e.g. --opt update_interval=25 --opt threshold=otsu; repeatable",
+        help="tracker option, e.g. --opt update_interval=25 --opt threshold=otsu (a comma "
+        "list of numbers is a list: --opt score_calibration=0,0,0.4,0.9,1,1); repeatable",
     )
     p.add_argument(
         "--config",
@@ -67,6 +68,14 @@ def add_parser(
         default=[],
         metavar="KEY=VALUE",
         help="override a --config value, e.g. --set track.widen_factor=1.3; repeatable",
+    )
+    p.add_argument(
+        "--init",
+        choices=("nearest", "center", "largest"),
+        default=None,
+        help="start without the ground-truth box: on the thermal person proposal nearest in "
+        "depth (tallest without depth), nearest the image centre, or largest; the choice is "
+        "printed per sequence (default: the first ground-truth box)",
     )
     p.add_argument("--overwrite", action="store_true", help="track finished sequences again")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -104,8 +113,20 @@ def run(args: argparse.Namespace) -> int:
     spec = TrackerSpec(name, args.model, args.device, options)
     sequences = open_path(args.dataset)
     summary = run_dataset(
-        spec, sequences, args.out, args.workers, args.overwrite, progress=not args.no_progress
+        spec,
+        sequences,
+        args.out,
+        args.workers,
+        args.overwrite,
+        progress=not args.no_progress,
+        init=args.init,
     )
+    for seq_name, (frame, box, depth) in sorted(summary.starts.items()):
+        where = f" at {depth:.2f} m" if depth == depth else ""
+        print(
+            f"{seq_name}: --init {args.init} chose the person at "
+            f"[{', '.join(f'{v:.1f}' for v in box)}]{where} in frame {frame}"
+        )
     print(
         f"{name}: tracked {len(summary.tracked)} sequences ({summary.frames} frames, "
         f"{summary.fps:.1f} fps in the tracker), skipped {len(summary.skipped)} finished; "

@@ -240,6 +240,22 @@ class TrackConfig:
             image) or ``"tir"`` (the thermal frame as 8-bit grey in all three channels, as the
             paper ran its RGB-D baselines on TIR-D data; ``core.modality.tir_as_rgb8``).
 
+        redetect: long-term tracking (``tirdtrack.track.redetect``): after ``redetect_after``
+            consecutive lost frames, verify the ``redetect_k`` best thermal person proposals of
+            the frame with the network (depth- and motion-consistent ones first) and resume
+            from the best one the network confirms.
+        redetect_after: lost frames before re-detection starts (>= 1).
+        redetect_k: proposals verified per re-detection frame (>= 1; a frame then costs up to
+            1 + k network steps plus the proposals; 1 keeps it under 3 x a normal frame).
+        redetect_threshold: raw presence score a re-detected candidate needs (stricter than
+            ``lost_threshold``: adopting the wrong person is worse than waiting a frame).
+        distractor_memory: remember the other people in view (proposals beside the confident
+            target) and treat a box that jumps onto one of them as lost.
+        score_calibration: flat ``(x0, y0, x1, y1, ...)`` knots mapping the raw presence score
+            to P(present) by linear interpolation (fitted on val by
+            ``benchmarks/fit_longterm.py``); empty = report the raw score. Thresholds act on
+            the raw score.
+
     This is the only definition of the tracker's settings: ``NetTracker`` reads them from a
     ``TrackConfig`` built by :func:`resolve_track_config`, which every entry point uses.
     """
@@ -254,10 +270,26 @@ class TrackConfig:
     window_influence: float = 1.0
     depth_window_m: float = 0.0
     rgb_source: str = "rgb"
+    redetect: bool = False
+    redetect_after: int = 5
+    redetect_k: int = 1
+    redetect_threshold: float = 0.35
+    distractor_memory: bool = False
+    score_calibration: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         if self.rgb_source not in ("rgb", "tir"):
             raise ValueError(f"track.rgb_source must be 'rgb' or 'tir', got {self.rgb_source!r}")
+        if self.redetect_after < 1 or self.redetect_k < 1:
+            raise ValueError(
+                f"track.redetect_after and track.redetect_k must be >= 1, got "
+                f"{self.redetect_after}, {self.redetect_k}"
+            )
+        if len(self.score_calibration) % 2 or len(self.score_calibration) == 2:
+            raise ValueError(
+                f"track.score_calibration needs an even number (>= 4) of values x0, y0, x1, "
+                f"y1, ..., got {len(self.score_calibration)}"
+            )
         if not self.depth_window_m >= 0.0:
             raise ValueError(f"track.depth_window_m must be >= 0, got {self.depth_window_m}")
         if not 0.0 <= self.window_influence <= 1.0:
