@@ -13,6 +13,7 @@ from tirdtrack.config.model import InputEncoding
 from tirdtrack.config.schema import TrackConfig
 from tirdtrack.core.boxes import box_iou
 from tirdtrack.core.sequence import Frame
+from tirdtrack.models.output import SearchOutput
 from tirdtrack.track.net_tracker import NetTracker
 from tirdtrack.track.proposals import Proposal
 from tirdtrack.track.redetect import DistractorMemory, LongTerm, PresenceCalibration, secondary_peak
@@ -97,6 +98,7 @@ class WarmNet(torch.nn.Module):
     template_size, search_size = 32, 64
     template_factor, search_factor = 2.0, 4.0
     num_templates = 1
+    stride, feature_size, dynamic_slot = 16, 4, None
 
     def __init__(self) -> None:
         super().__init__()
@@ -105,22 +107,20 @@ class WarmNet(torch.nn.Module):
     def encode_template(self, template, mask=None):
         return SimpleNamespace()
 
-    def forward_search(self, cache, search, mask=None):
+    def search(self, cache, search, mask=None):
         self.calls += 1
         crop = search["tir"][0, 0].numpy()
         ys, xs = np.nonzero(crop > 0.5)
         s = crop.shape[0]
         if len(xs) < 10:
-            return {
-                "boxes": torch.tensor([[0.5, 0.5, 0.2, 0.3]]),
-                "score_logits": torch.tensor([-4.0]),
-            }
+            xyxy = [0.4, 0.35, 0.6, 0.65]
+            return SearchOutput(boxes_xyxy=torch.tensor([xyxy]), score_logits=torch.tensor([-4.0]))
         x0, x1, y0, y1 = xs.min(), xs.max() + 1, ys.min(), ys.max() + 1
-        box = [(x0 + x1) / 2 / s, (y0 + y1) / 2 / s, (x1 - x0) / s, (y1 - y0) / s]
-        return {
-            "boxes": torch.tensor([box], dtype=torch.float32),
-            "score_logits": torch.tensor([4.0]),
-        }
+        xyxy = [x0 / s, y0 / s, x1 / s, y1 / s]
+        return SearchOutput(
+            boxes_xyxy=torch.tensor([xyxy], dtype=torch.float32),
+            score_logits=torch.tensor([4.0]),
+        )
 
 
 def _run(tracker: NetTracker, net: WarmNet) -> tuple[list[np.ndarray], list[int]]:
@@ -206,11 +206,10 @@ class CountNet(WarmNet):
     """Like ``WarmNet``, but its confidence grows with the warm area it sees: logit
     ``(n - 40) / 40`` for ``n`` warm crop pixels (a 16 x 6 warm strip: ~0.8, the walker: ~0.99)."""
 
-    def forward_search(self, cache, search, mask=None):
-        out = super().forward_search(cache, search, mask)
+    def search(self, cache, search, mask=None):
+        out = super().search(cache, search, mask)
         n = int((search["tir"][0, 0].numpy() > 0.5).sum())
-        out["score_logits"] = torch.tensor([(n - 40) / 40.0])
-        return out
+        return SearchOutput(boxes_xyxy=out.boxes_xyxy, score_logits=torch.tensor([(n - 40) / 40.0]))
 
 
 def _strip_frame(i: int) -> Frame:

@@ -65,8 +65,12 @@ def test_cli_track_init_prints_the_chosen_person(blob_dataset, tmp_path: Path, c
 
 
 def test_cli_options_read_a_comma_list_of_numbers_as_a_list() -> None:
-    from tirdtrack.cli.track_cmd import _option
+    from tirdtrack.cli.options import key_value
+    from tirdtrack.config import resolve_track_config
 
-    assert _option("score_calibration=0,0,0.4,0.9") == ("score_calibration", [0.0, 0.0, 0.4, 0.9])
-    assert _option("threshold=otsu") == ("threshold", "otsu")
-    assert _option("names=a,b") == ("names", "a,b")
+    key, raw = key_value("score_calibration=0,0,0.4,0.9,1,1")
+    cfg = resolve_track_config(None, {key: raw}, where="--opt")
+    assert cfg.score_calibration == (0.0, 0.0, 0.4, 0.9, 1.0, 1.0)
+    assert key_value("threshold=otsu") == ("threshold", "otsu")
+    with pytest.raises(ValueError, match="score_calibration"):
+        resolve_track_config(None, {"score_calibration": "0,0,1"}, where="--opt")
