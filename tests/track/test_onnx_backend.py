@@ -12,6 +12,7 @@ import torch
 from tirdtrack.demo import shipped_model
 from tirdtrack.io.dataset import open_sequence
 from tirdtrack.models import build_model
+from tirdtrack.models.checkpoint import safetensors_track_config
 from tirdtrack.models.onnx_export import export_onnx, onnx_paths
 from tirdtrack.track.calibration import record_feeds
 from tirdtrack.track.net_tracker import NetTracker
@@ -30,11 +31,14 @@ def test_shipped_tird_onnx_tracks_a_simulated_sequence_like_pytorch(
     shipped_onnx: Path, sim_crossing: Path
 ) -> None:
     seq = open_sequence(sim_crossing)
-    ref = track_sequence(build_tracker(TrackerSpec("net", shipped_model("tird_fast"))), seq)
+    ref_tracker = build_tracker(TrackerSpec("net", shipped_model("tird_fast")))
+    ref = track_sequence(ref_tracker, seq)
     tracker = build_tracker(TrackerSpec("net", shipped_onnx, options={"threads": 1}))
     assert isinstance(tracker, NetTracker) and isinstance(tracker.net, OnnxTrackerNet)
-    # the carried track config reached the tracker (the shipped model's 1 m depth window)
-    assert tracker.depth_window_m == 1.0
+    # the carried track config reached the tracker (what the shipped model's JSON records)
+    carried = safetensors_track_config(shipped_model("tird_fast"))
+    assert tracker.config == ref_tracker.config
+    assert tracker.depth_window_m == carried.get("depth_window_m", 0.0)
     got = track_sequence(tracker, seq)
     assert np.abs(got.boxes_xywh - ref.boxes_xywh).max() <= 0.5
     assert np.abs(got.confidence - ref.confidence).max() <= 1e-3

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tirdtrack.core.boxes import box_iou
 from tirdtrack.eval.report import evaluate_results
 from tirdtrack.io.dataset import read_dataset
 from tirdtrack.io.results import read_results, result_paths
@@ -107,7 +108,11 @@ def test_baselines_on_simulated_dataset_through_track_and_eval(
     seqs = read_dataset(sim_dataset)
     for s in seqs:
         res = read_results(tmp_path / "hotblob", s.name, n_frames=len(s))
-        assert np.isfinite(res.range_m).mean() > 0.5  # LiDAR depth supports most frames
+        # where HotBlob's box is on the person, the LiDAR depth gives a range in most frames
+        # (outdoor scenes have sky without returns, so frames off the person may have none)
+        on = box_iou(res.boxes_xywh, s.gt_xywh) > 0.5
+        if on.sum() >= 3:
+            assert np.isfinite(res.range_m[on]).mean() > 0.8
 
 
 @pytest.mark.slow

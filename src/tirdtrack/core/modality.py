@@ -14,9 +14,12 @@ All encoders take numpy crops, single ``(H, W[, 3])`` or batched ``(B, H, W[, 3]
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import torch
+
+if TYPE_CHECKING:  # torch is imported where a tensor is made: `tirdtrack --help` stays light
+    import torch
 
 from .modalities import MODALITIES, MODALITY_SPECS
 from .sequence import TirEncoding
@@ -166,6 +169,8 @@ def encode_tir(
         out = np.clip((values - value_min) / (value_max - value_min), 0.0, 1.0)
     else:
         raise ValueError(f"encode_tir: mode must be one of {TIR_MODES}, got {mode!r}")
+    import torch
+
     return torch.from_numpy(np.ascontiguousarray(out, dtype=np.float32)).unsqueeze(1)
 
 
@@ -184,6 +189,8 @@ def encode_depth(
     t = np.clip((np.where(valid, d, max_m) - min_m) / (max_m - min_m), 0.0, 1.0)
     x = np.where(valid, 1.0 - 0.9 * t, 0.0).astype(np.float32)
     chans = [x, valid.astype(np.float32)] if valid_channel else [x]
+    import torch
+
     return torch.from_numpy(np.ascontiguousarray(np.stack(chans, axis=1)))
 
 
@@ -223,6 +230,8 @@ def encode_rgb(crop: np.ndarray) -> torch.Tensor:
     mean = np.asarray(IMAGENET_MEAN, dtype=np.float32)
     std = np.asarray(IMAGENET_STD, dtype=np.float32)
     out = (x.astype(np.float32) / 255.0 - mean) / std
+    import torch
+
     return torch.from_numpy(np.ascontiguousarray(out.transpose(0, 3, 1, 2)))
 
 

@@ -93,6 +93,7 @@ def simulate_sequence(
     spec = build_scenario(scenario, seed, n_frames / rig.fps)
     agc8 = tir == "agc"
     sim = Simulator(spec, rig, seed, rgb, agc=raw or agc8)
+    requested = rig.to_dict()  # the rig asked for: what a resumed suite compares against
     rig = sim.rig  # with the scenario's camera applied: what meta.json records
     H, W = rig.height, rig.width
     tir_frames = np.empty((n_frames, H, W), np.uint8 if agc8 else np.uint16)
@@ -152,6 +153,7 @@ def simulate_sequence(
             "seed": int(seed),
             "frames": n_frames,
             "rig": rig.to_dict(),
+            "rig_requested": requested,
             "command": _command(scenario, seed, n_frames, rgb, raw, tir),
         },
         extra={
@@ -278,7 +280,9 @@ def simulate_suite(
     for name, scenario, seq_seed in suite_plan(suite, seed, n_sequences):
         folder = root / name
         if folder.exists():
-            why = _unfinished(folder, _command(scenario, seq_seed, n_frames, rgb, raw), rig, raw)
+            why = _unfinished(
+                folder, _command(scenario, seq_seed, n_frames, rgb, raw, tir), rig, raw
+            )
             if why is None:
                 log.info("%s: finished earlier, kept", folder)
                 paths.append(folder)
@@ -324,7 +328,9 @@ def _unfinished(folder: Path, command: str, rig: Rig, raw: bool) -> str | None:
         return f"damaged ({exc})"
     prov = seq.meta.provenance
     rig_now = json.loads(json.dumps(rig.to_dict()))
-    if prov.get("command") != command or prov.get("rig") != rig_now:
+    # the scenario adapts the camera per sequence (viewpoint, lens); the rig asked for is compared
+    recorded = prov.get("rig_requested", prov.get("rig"))
+    if prov.get("command") != command or recorded != rig_now:
         raise ValueError(
             f"{folder}: holds a sequence written by {prov.get('command')!r} (or another rig), "
             f"this suite would write {command!r}; use another --out"
