@@ -79,6 +79,8 @@ async function selectSequence(id, frame) {
   S.info = S.dataset.sequences[id];
   S.ann = null;
   S.version = -1;
+  // nothing is shown until the new state arrives (tests and scripts wait on this)
+  document.body.dataset.version = "-1";
   $("seq-select").value = String(id);
   $("tracker-label").textContent = `tracker: ${S.info.tracker}`;
   $("slider").max = String(S.info.n_frames - 1);
