@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from tirdtrack.annotate.finetune import FinetuneConfig, run_finetune, split_frames
+from tirdtrack.config import resolve_track_config
 from tirdtrack.demo import shipped_model
 from tirdtrack.io import open_sequence, read_dataset
 from tirdtrack.models.checkpoint import load_safetensors, safetensors_track_config
@@ -62,7 +63,10 @@ def test_finetune_scores_before_and_after_and_resumes(sim_seq: Path, tmp_path: P
     # two optimiser steps moved the weights (the export is not the starting model)
     theirs = shipped.state_dict()
     assert any(not (v == theirs[k]).all() for k, v in net.state_dict().items())
-    assert safetensors_track_config(res.model) == safetensors_track_config(model)
+    # the tracker settings travel: the same resolved TrackConfig (the export writes every field)
+    resolved = resolve_track_config(None, safetensors_track_config(res.model), where="finetuned")
+    shipped_track = resolve_track_config(None, safetensors_track_config(model), where="shipped")
+    assert resolved == shipped_track
     # a rerun reuses everything: same scores, no second training run
     again = run_finetune(sim_seq, model, out, cfg, progress=False)
     assert (again.before, again.after) == (res.before, res.after)
