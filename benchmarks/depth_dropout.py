@@ -93,17 +93,7 @@ def main() -> None:
             runs = []
             for seq in seqs:
                 view = with_depth(seq, cond, args.stretch)
-                res = track_sequence(tracker, view)
-                runs.append(
-                    SequenceRun(
-                        seq.name,
-                        seq.gt_xywh,
-                        res.boxes_xywh,
-                        seq.meta.width,
-                        seq.meta.height,
-                        res.confidence,
-                    )
-                )
+                runs.append(SequenceRun.of(seq, track_sequence(tracker, view)))
             ao = score_tracker(runs).ao
             cache[cond] = ao
             cells.append(f"{ao:.3f}" if math.isfinite(ao) else "n/a")

@@ -106,13 +106,15 @@ def test_baselines_on_simulated_dataset_through_track_and_eval(
     rows = {r.split(",")[0]: r.split(",") for r in (report / "table.csv").read_text().splitlines()}
     assert 0.0 <= float(rows["hotblob"][1]) <= 1.0 and 0.0 <= float(rows["identity"][1]) <= 1.0
     seqs = read_dataset(sim_dataset)
+    ranged, on_person = 0, 0
     for s in seqs:
         res = read_results(tmp_path / "hotblob", s.name, n_frames=len(s))
         # where HotBlob's box is on the person, the LiDAR depth gives a range in most frames
         # (outdoor scenes have sky without returns, so frames off the person may have none)
         on = box_iou(res.boxes_xywh, s.gt_xywh) > 0.5
-        if on.sum() >= 3:
-            assert np.isfinite(res.range_m[on]).mean() > 0.8
+        on_person += int(on.sum())
+        ranged += int(np.isfinite(res.range_m[on]).sum())
+    assert on_person >= 10 and ranged > 0.8 * on_person
 
 
 @pytest.mark.slow

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -60,6 +61,22 @@ class SequenceRun:
     confidence: np.ndarray | None = None
     time_s: np.ndarray | None = None
     tags: tuple[str, ...] = ()
+
+    @classmethod
+    def of(cls, seq: Any, res: Any) -> SequenceRun:
+        """A sequence (``name``, ``gt_xywh``, ``meta``) and a tracker's result on it
+        (``boxes_xywh``, ``confidence``, ``time_s``), as the report, the trainer's validation
+        and the benchmarks score them."""
+        return cls(
+            seq.name,
+            seq.gt_xywh,
+            res.boxes_xywh,
+            seq.meta.width,
+            seq.meta.height,
+            res.confidence,
+            res.time_s,
+            tuple(seq.meta.tags),
+        )
 
     def __post_init__(self) -> None:
         gt = np.asarray(self.gt_xywh, dtype=np.float64)

@@ -83,18 +83,7 @@ def load_runs(results_dir: str | Path, sequences: Sequence[TrackSequence]) -> li
                 f"{seq.name!r} (run `tirdtrack track` on the whole dataset first)"
             )
         res = read_results(results_dir, seq.name, n_frames=len(seq))
-        runs.append(
-            SequenceRun(
-                seq.name,
-                seq.gt_xywh,
-                res.boxes_xywh,
-                seq.meta.width,
-                seq.meta.height,
-                res.confidence,
-                res.time_s,
-                tuple(seq.meta.tags),
-            )
-        )
+        runs.append(SequenceRun.of(seq, res))
     return runs
 
 

@@ -462,14 +462,7 @@ class Trainer:
         total, count, hits = 0.0, 0.0, 0.0
         for seq in seqs[self.dist.rank :: self.dist.world_size]:
             res = track_sequence(tracker, seq)
-            run = SequenceRun(
-                seq.name,
-                seq.gt_xywh,
-                res.boxes_xywh,
-                seq.meta.width,
-                seq.meta.height,
-                res.confidence,
-            )
+            run = SequenceRun.of(seq, res)
             ious = ao_ious(run)
             total += float(ious.sum())
             count += float(len(ious))
