@@ -222,5 +222,7 @@ def test_optional_depth_thermal_only_sequences_and_dropout() -> None:
         assert "search_present" not in a and bool(b["search_present"]["depth"])
         assert torch.equal(a["search"]["depth"], b["search"]["depth"])
         assert torch.equal(a["search"]["tir"], b["search"]["tir"])
+    with pytest.raises(ValueError, match=r"model cannot do without"):
+        build_pair_dataset(cfg, [full], [1.0], GEOM, mods, ENC, samples=4, seed=3)
     with pytest.raises(ValueError, match=r"modality_dropout\.depth must be in"):
         AugmentConfig(modality_dropout={"depth": 1.5})

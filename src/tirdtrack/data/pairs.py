@@ -134,6 +134,13 @@ class PairDataset(Dataset):
         self.augment = augment
         self.max_resample = int(max_resample)
         self.optional = tuple(m for m in optional if m in self.modalities)
+        dropped = augment.modality_dropout if augment is not None else {}
+        extra = sorted(m for m, p in dropped.items() if p > 0 and m not in self.optional)
+        if extra:
+            raise ValueError(
+                f"data.augment.modality_dropout names {extra}, which the model cannot do "
+                f"without (model.optional_modalities: {list(self.optional)})"
+            )
         self.epoch = 0
         for d in sampler.datasets:
             for seq in d:
