@@ -1,5 +1,5 @@
 # Phase 2, continued (issue 15): the shipped TIR-D (tird_nano, 6 x 2048 pairs) trained on for
-# 12 x 3072 more pairs with simulator v2 beside v1, real thermal HIT-UAV people (no depth) at the
+# 9 x 3072 more pairs with simulator v2 beside v1, real thermal HIT-UAV people (no depth) at the
 # same weight as all simulated data, and depth dropout 0.3:
 #   tirdtrack train configs/train/tird_nano_long.yaml --init ckpt:runs/tird_nano-001/final.pt
 # A warm restart at half the base rate (rest 5e-4, trunks 1e-4), cosine to 1 % of it.
@@ -15,7 +15,7 @@ data:
   augment: {tir_agc_prob: 0.5, modality_dropout: {depth: 0.3}}
   num_workers: 0
 train:
-  epochs: 12
+  epochs: 9
   samples_per_epoch: 3072
   lr: 5.0e-4
   backbone_lr_mult: 0.2
