@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tirdtrack.core.sequence import Sequence, SequenceMeta, TirEncoding
+from tirdtrack.core.sequence import Frame, Sequence, SequenceMeta, TirEncoding
 
 
 def _seq(n: int = 4, **kw) -> tuple[Sequence, list[int]]:
@@ -57,3 +57,18 @@ def test_counts_to_celsius() -> None:
     )
     with pytest.raises(ValueError, match="calibration"):
         TirEncoding().counts_to_c(np.zeros(1))
+
+
+def test_frame_is_a_mapping_over_present_modalities():
+    tir = np.zeros((4, 5), np.uint16)
+    depth = np.ones((4, 5), np.float32)
+    f = Frame(3, tir=tir, depth_m=depth)
+    assert list(f) == ["tir", "depth"]  # table order, rgb absent
+    assert len(f) == 2 and "depth" in f and "rgb" not in f and "nonsense" not in f
+    assert f["depth"] is depth and dict(f)["tir"] is tir
+    assert f.get("rgb") is None and f.get("rgb", 7) == 7
+    with pytest.raises(KeyError, match="no 'rgb'"):
+        f["rgb"]
+    with pytest.raises(KeyError, match="unknown modality"):
+        f.get("thermal")  # a typo is an error, not an absence
+    assert list(Frame(0)) == [] and len(Frame(0)) == 0

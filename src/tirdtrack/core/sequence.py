@@ -144,12 +144,17 @@ class SequenceMeta:
             raise ValueError(f"meta {self.name}: depth_kind must be sparse|completed|dense")
 
 
-@dataclass
-class Frame:
+@dataclass(eq=False)
+class Frame(Mapping[str, np.ndarray]):
     """One time step, all modalities co-registered to the thermal image.
 
     ``tir``: ``(H, W)`` uint16 raw counts or uint8 AGC; ``depth_m``: ``(H, W)`` float32 metres,
     0 = no return; ``rgb``: ``(H, W, 3)`` uint8 RGB order. Absent modalities are ``None``.
+
+    A frame is also a read-only mapping from modality name (``core.modalities``) to array over
+    the modalities it *has*, in the table's order: ``frame["depth"]``, ``"depth" in frame``,
+    ``dict(frame)``, ``frame.get("rgb")`` (``None`` when absent). Code that loops over modalities
+    uses the mapping, so a new modality is one table entry, not a new branch.
     """
 
     index: int
@@ -158,10 +163,34 @@ class Frame:
     depth_m: np.ndarray | None = None
     rgb: np.ndarray | None = None
 
-    def get(self, modality: str) -> np.ndarray | None:
-        """The array of ``modality`` (a ``core.modalities`` name), ``None`` when absent."""
+    def __getitem__(self, modality: str) -> np.ndarray:
         value: np.ndarray | None = getattr(self, modality_spec(modality).frame_field)
+        if value is None:
+            raise KeyError(f"frame {self.index} has no {modality!r}")
         return value
+
+    def __iter__(self) -> Iterator[str]:
+        return (
+            name
+            for name, spec in MODALITY_SPECS.items()
+            if getattr(self, spec.frame_field) is not None
+        )
+
+    def __len__(self) -> int:
+        return sum(1 for _ in self)
+
+    def __contains__(self, modality: object) -> bool:
+        spec = MODALITY_SPECS.get(modality) if isinstance(modality, str) else None
+        return spec is not None and getattr(self, spec.frame_field) is not None
+
+    def get(self, modality: str, default: Any = None) -> Any:  # type: ignore[override]
+        """The array of ``modality`` (a ``core.modalities`` name), ``default`` when absent.
+
+        Raises:
+            KeyError: ``modality`` is not a known modality name at all (a typo, not an absence).
+        """
+        value = getattr(self, modality_spec(modality).frame_field)
+        return default if value is None else value
 
 
 Loader = Callable[[int], np.ndarray]

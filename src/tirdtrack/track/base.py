@@ -70,14 +70,8 @@ class Tracker(ABC):
                 f"{self.name}: frame {frame.index}: initial box must be finite with w, h > 0, "
                 f"got {box.tolist()}"
             )
-        image = next(
-            (
-                frame.get(m)
-                for m in (*self.modalities, "tir", "depth", "rgb")
-                if frame.get(m) is not None
-            ),
-            None,
-        )
+        # the tracker's own modalities first, then whatever else the frame has
+        image = next((frame[m] for m in (*self.modalities, *frame) if m in frame), None)
         if image is None:
             raise ValueError(f"{self.name}: frame {frame.index} carries no image")
         self.image_size = (int(image.shape[1]), int(image.shape[0]))
