@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tirdtrack.core.camera import PinholeCamera
+from tirdtrack.core.lidar import VLP16
 from tirdtrack.core.transforms import RigidTransform
 
 __all__ = [
@@ -27,8 +28,8 @@ __all__ = [
 
 #: LiDAR (x fwd, y left, z up) → camera (x right, y down, z fwd).
 R_CAM_LIDAR = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
-#: VLP-16 beam elevations ordered by ring (ring 0 = −15°), reference §1.1.
-VLP16_ELEVATIONS_DEG = np.arange(-15.0, 16.0, 2.0)
+#: VLP-16 beam elevations ordered by ring (ring 0 = −15°): the one spec, ``core.lidar.VLP16``.
+VLP16_ELEVATIONS_DEG = np.asarray(VLP16.ring_elevations_deg, dtype=np.float64)
 
 
 def vlp16_directions(
@@ -42,7 +43,7 @@ def vlp16_directions(
     el = np.deg2rad(VLP16_ELEVATIONS_DEG)
     A, E = np.meshgrid(az, el)
     dirs = np.stack([np.cos(E) * np.cos(A), np.cos(E) * np.sin(A), np.sin(E)], axis=-1)
-    ring = np.broadcast_to(np.arange(16)[:, None], A.shape)
+    ring = np.broadcast_to(np.arange(VLP16.n_lasers)[:, None], A.shape)
     return dirs.reshape(-1, 3), ring.reshape(-1).astype(np.int16)
 
 
@@ -103,7 +104,7 @@ class RoomScene:
         """One noise-free VLP-16 sweep: points ``(N, 3)`` LiDAR frame, ring ``(N,)``."""
         dirs, ring = vlp16_directions(az_step_deg)
         t = self.raycast(np.zeros(3), dirs)
-        ok = np.isfinite(t) & (t <= 100.0)
+        ok = np.isfinite(t) & (t <= VLP16.max_range_m)
         return dirs[ok] * t[ok, None], ring[ok]
 
     def dense_depth(self, camera: PinholeCamera, T_cam_lidar: RigidTransform) -> np.ndarray:

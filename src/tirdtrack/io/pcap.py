@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tirdtrack.core.lidar import VLP16
 from tirdtrack.io.cloud import PointCloud
 
 __all__ = ["VLP16_PRODUCT_ID", "decode_vlp16_payloads", "iter_udp_payloads", "read_vlp16_pcap"]
@@ -36,13 +37,13 @@ log = logging.getLogger(__name__)
 VLP16_PRODUCT_ID = 0x22
 _DATA_PAYLOAD = 1206
 _DATA_PORT = 2368
-#: VLP-16 laser ID → elevation (deg) and vertical offset (m), manual Table 9-1 (reference §1.1).
-_VLP16_ELEV_DEG = np.array([-15, 1, -13, 3, -11, 5, -9, 7, -7, 9, -5, 11, -3, 13, -1, 15], float)
-_VLP16_ZOFF_M = 1e-3 * np.array(
-    [11.2, -0.7, 9.7, -2.2, 8.1, -3.7, 6.6, -5.1, 5.1, -6.6, 3.7, -8.1, 2.2, -9.7, 0.7, -11.2]
-)
-_FIRING_S = 55.296e-6  # one firing sequence of 16 lasers
-_LASER_S = 2.304e-6
+#: VLP-16 laser ID → elevation (deg) and vertical offset (m), firing timing (s): the one spec,
+#: ``core.lidar.VLP16`` (manual Table 9-1, §9.5; reference §1.1).
+_VLP16_ELEV_DEG = np.asarray(VLP16.elevations_deg, dtype=float)
+_VLP16_ZOFF_M = 1e-3 * np.asarray(VLP16.z_offsets_mm)
+_FIRING_S = VLP16.firing_cycle_s  # one firing sequence of 16 lasers
+_LASER_S = VLP16.laser_step_s
+_DISTANCE_LSB_M = VLP16.distance_lsb_m
 _MAGICS = {
     b"\xd4\xc3\xb2\xa1": ("<", 1e-6),
     b"\xa1\xb2\xc3\xd4": (">", 1e-6),
@@ -252,7 +253,7 @@ def decode_vlp16_payloads(
         raise ValueError("VLP-16 payload without the 0xFFEE block flag (dual return or not VLP-16)")
     az = (blocks[:, :, 2].astype(np.float64) + 256.0 * blocks[:, :, 3]) / 100.0
     ch = blocks[:, :, 4:].reshape(-1, 12, 32, 3)
-    dist = (ch[..., 0].astype(np.float64) + 256.0 * ch[..., 1]) * 0.002
+    dist = (ch[..., 0].astype(np.float64) + 256.0 * ch[..., 1]) * _DISTANCE_LSB_M
     refl = ch[..., 2].astype(np.float32)
     t_pkt = raw[:, 1200:1204].copy().view("<u4")[:, 0].astype(np.float64) * 1e-6
     host = np.asarray(host_times_s, dtype=np.float64)
@@ -274,7 +275,7 @@ def decode_vlp16_payloads(
     xy = dist * np.cos(om)
     # Velodyne azimuth runs clockwise seen from above, 0 = forward: x = cos, y = −sin (ROS frame).
     xyz = np.stack([xy * np.cos(a), -xy * np.sin(a), dist * np.sin(om) + _VLP16_ZOFF_M[laser]], -1)
-    ring = np.broadcast_to(np.argsort(np.argsort(_VLP16_ELEV_DEG))[laser], dist.shape)
+    ring = np.broadcast_to(np.asarray(VLP16.ring_of_laser)[laser], dist.shape)
     # Split rotations: unwrap the block azimuths and cut each time a further 360° past the cut
     # angle is reached.
     flat_az = az.reshape(-1)

@@ -1,11 +1,12 @@
 """Velodyne VLP-16 model: laser table, firing schedule, sector ray grids and point generation.
 
-Facts (lidar-and-sensors.md §1.1, VLP-16 manual Table 9-1 and §9.5): 16 lasers fired in the
-"hopping" order of :data:`ELEVATIONS_DEG`, one laser every 2.304 µs, a firing sequence every
-55.296 µs (16 firings + 18.432 µs idle); the head turns clockwise seen from above at ``rpm/60``
-Hz, so consecutive sequences are ``360°·f·55.296 µs`` apart (0.199° at 600 rpm), and each laser's
-precise azimuth is interpolated by its firing offset. ``ring`` follows velodyne-decoder 3.x:
-ring 0 = −15°, ring 15 = +15°. Each laser sits ``Z_OFFSETS_MM`` above or below the optical centre.
+Facts (the one spec :data:`tirdtrack.core.lidar.VLP16`; lidar-and-sensors.md §1.1, VLP-16 manual
+Table 9-1 and §9.5): 16 lasers fired in the "hopping" order of :data:`ELEVATIONS_DEG`, one laser
+every 2.304 µs, a firing sequence every 55.296 µs (16 firings + 18.432 µs idle); the head turns
+clockwise seen from above at ``rpm/60`` Hz, so consecutive sequences are ``360°·f·55.296 µs``
+apart (0.199° at 600 rpm), and each laser's precise azimuth is interpolated by its firing offset.
+``ring`` follows velodyne-decoder 3.x: ring 0 = −15°, ring 15 = +15°. Each laser sits
+``Z_OFFSETS_MM`` above or below the optical centre.
 
 Azimuth ``α`` is measured clockwise from the sensor's +x (forward) axis: a ray with elevation
 ``e`` has direction ``(cos e cos α, −cos e sin α, sin e)`` in the LiDAR frame (x forward, y left,
@@ -23,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tirdtrack.core.lidar import VLP16
+
 __all__ = [
     "ELEVATIONS_DEG",
     "FIRING_CYCLE_NS",
@@ -34,32 +37,15 @@ __all__ = [
     "Vlp16",
 ]
 
-#: Elevation of laser ID 0..15 (firing order), degrees.
-ELEVATIONS_DEG = (-15, 1, -13, 3, -11, 5, -9, 7, -7, 9, -5, 11, -3, 13, -1, 15)
-#: Vertical offset of each laser's origin from the optical centre, millimetres.
-Z_OFFSETS_MM = (
-    11.2,
-    -0.7,
-    9.7,
-    -2.2,
-    8.1,
-    -3.7,
-    6.6,
-    -5.1,
-    5.1,
-    -6.6,
-    3.7,
-    -8.1,
-    2.2,
-    -9.7,
-    0.7,
-    -11.2,
-)
-RING_OF_LASER = tuple((e + 15) // 2 for e in ELEVATIONS_DEG)
+# The sensor's facts live in core (one spec shared with the pcap decoder); the names below are
+# this module's long-standing aliases of it.
+ELEVATIONS_DEG = VLP16.elevations_deg
+Z_OFFSETS_MM = VLP16.z_offsets_mm
+RING_OF_LASER = VLP16.ring_of_laser
 #: Laser ID of each ring (ring = rows of the sector grids, ascending elevation).
-LASER_OF_RING = tuple(int(np.argsort(ELEVATIONS_DEG)[r]) for r in range(16))
-FIRING_CYCLE_NS = 55_296
-LASER_STEP_NS = 2_304
+LASER_OF_RING = VLP16.laser_of_ring
+FIRING_CYCLE_NS = VLP16.firing_cycle_ns
+LASER_STEP_NS = VLP16.laser_step_ns
 SECTOR_DEG = 60.0
 N_SECTORS = int(360 / SECTOR_DEG)
 
@@ -105,12 +91,12 @@ class Vlp16:
         t0_ns: time at which sweep 0 starts (sets the phase relative to the camera).
     """
 
-    rpm: float = 600.0
+    rpm: float = VLP16.rpm_default
     range_noise_m: float = 0.015
-    min_range_m: float = 0.9
-    max_range_m: float = 100.0
+    min_range_m: float = VLP16.min_range_m
+    max_range_m: float = VLP16.max_range_m
     dropout: float = 0.01
-    distance_lsb_m: float = 0.002
+    distance_lsb_m: float = VLP16.distance_lsb_m
     cut_deg: float = 210.0
     t0_ns: int = 0
 
