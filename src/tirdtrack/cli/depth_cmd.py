@@ -64,47 +64,42 @@ def add_parser(
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from tirdtrack.convert.completion import beam_gap_px, complete_depth, complete_depth_guided
-    from tirdtrack.convert.projection import points_to_depth
+    from tirdtrack.convert.depth import MAX_STORABLE_RANGE_M, DepthOptions, cloud_to_depth
     from tirdtrack.io.calibration import load_calibration
     from tirdtrack.io.images import write_image
     from tirdtrack.io.pointcloud import read_pointcloud
 
-    if args.max_range > 65.0:
+    if args.max_range > MAX_STORABLE_RANGE_M:
         raise ValueError(f"--max-range {args.max_range}: a uint16 mm PNG holds at most 65.535 m")
+    if args.guide is not None and not args.complete:
+        raise ValueError("--guide needs --complete")
     calib = load_calibration(args.calib, tuple(args.image_size) if args.image_size else None)
-    cloud = read_pointcloud(args.cloud)
-    depth = points_to_depth(
-        cloud.xyz,
-        calib.camera,
-        calib.T_cam_lidar,
+    cam = calib.camera
+    guide = None
+    if args.guide is not None:
+        from tirdtrack.io.thermal import read_thermal_image
+
+        guide = read_thermal_image(args.guide)
+        if guide.shape != (cam.height, cam.width):
+            raise ValueError(
+                f"{args.guide}: {guide.shape[1]}x{guide.shape[0]} thermal frame, the "
+                f"calibration's camera is {cam.width}x{cam.height}"
+            )
+    opts = DepthOptions(
+        mode="sparse" if not args.complete else "completed" if guide is None else "guided",
         min_range_m=args.min_range,
         max_range_m=args.max_range,
         parallax_filter=not args.no_parallax_filter,
+        beam_spacing_deg=args.beam_spacing,
     )
-    n_valid = int(np.count_nonzero(depth))
+    cloud = read_pointcloud(args.cloud)
+    made = cloud_to_depth(cloud.xyz, cam, calib.T_cam_lidar, opts, guide)
+    depth, n_valid = made.depth_m, len(made.returns)
     if n_valid == 0:
         raise ValueError(
             f"{args.cloud}: none of its {len(cloud)} points falls into the "
-            f"{calib.camera.width}x{calib.camera.height} image of {args.calib}"
+            f"{cam.width}x{cam.height} image of {args.calib}"
         )
-    if args.guide is not None and not args.complete:
-        raise ValueError("--guide needs --complete")
-    if args.complete:
-        gap = beam_gap_px(calib.camera, args.beam_spacing)
-        if args.guide is not None:
-            from tirdtrack.io.thermal import read_thermal_image
-
-            guide = read_thermal_image(args.guide)
-            if guide.shape != depth.shape:
-                raise ValueError(
-                    f"{args.guide}: {guide.shape[1]}x{guide.shape[0]} thermal frame, the "
-                    f"calibration's camera is {depth.shape[1]}x{depth.shape[0]}"
-                )
-            depth = complete_depth_guided(depth, guide, beam_gap=gap)
-        else:
-            depth = complete_depth(depth, beam_gap=gap)
-        depth = np.minimum(depth, np.float32(args.max_range))
     write_image(args.out, np.rint(depth * 1000.0).astype(np.uint16))
     if args.preview is not None:
         from tirdtrack.io.preview import colorize_depth

@@ -3,7 +3,8 @@
 One library function, :func:`build_sequence`, does the work for every input kind; the source
 adapters (:func:`bag_source`, :func:`folder_source`) only say where frames and clouds come from.
 Per frame: the LiDAR points fired closest to the exposure (:mod:`.sync`), optionally deskewed →
-projection with the calibration (z-buffer, parallax filter) → optional completion → uint16 mm PNG.
+:func:`~tirdtrack.convert.depth.cloud_to_depth` (projection with the calibration, z-buffer,
+parallax filter, optional completion) → uint16 mm PNG.
 
 Two passes over the LiDAR stream keep memory flat for long logs: the first computes per-frame
 sync statistics (stored in ``per_frame.npz``: ``sync_error_ns``, ``sync_abs_max_ns``,
@@ -18,14 +19,13 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from tirdtrack.convert.completion import beam_gap_px, complete_depth, complete_depth_guided
-from tirdtrack.convert.projection import ProjectedPoints, parallax_occluded, project_points
+from tirdtrack.convert.depth import DepthOptions, cloud_to_depth
 from tirdtrack.convert.sync import (
     Trajectory,
     estimate_rotation_period_ns,
@@ -39,29 +39,6 @@ from tirdtrack.io.pointcloud import PointCloud
 __all__ = ["DepthOptions", "LogSource", "bag_source", "build_sequence", "folder_source"]
 
 log = logging.getLogger(__name__)
-
-#: uint16 millimetres hold at most 65.535 m.
-_MAX_STORABLE_M = 65.0
-
-
-@dataclass(frozen=True)
-class DepthOptions:
-    """How depth is made. ``mode``: ``"sparse"`` (projected returns only), ``"completed"``
-    (:func:`~tirdtrack.convert.completion.complete_depth`) or ``"guided"`` (thermal-guided
-    scanline interpolation, :func:`~tirdtrack.convert.completion.complete_depth_guided`; more
-    accurate, but the depth then carries the thermal frame's edges)."""
-
-    mode: str = "sparse"
-    min_range_m: float = 0.9
-    max_range_m: float = _MAX_STORABLE_M
-    parallax_filter: bool = True
-    beam_spacing_deg: float = 2.0
-
-    def __post_init__(self) -> None:
-        if self.mode not in ("sparse", "completed", "guided"):
-            raise ValueError(f"depth mode must be sparse, completed or guided, got {self.mode!r}")
-        if self.max_range_m > _MAX_STORABLE_M:
-            raise ValueError(f"max_range_m {self.max_range_m} > {_MAX_STORABLE_M} m (uint16 mm)")
 
 
 @dataclass(frozen=True)
@@ -77,22 +54,6 @@ class LogSource:
     frames: Callable[[], Iterable[np.ndarray]]
     clouds: Callable[[], Iterable[PointCloud]]
     description: dict[str, Any]
-
-
-def _project(xyz: np.ndarray, calib: Calibration, opts: DepthOptions) -> ProjectedPoints:
-    proj = project_points(
-        xyz,
-        calib.camera,
-        calib.T_cam_lidar,
-        min_range_m=opts.min_range_m,
-        max_range_m=opts.max_range_m,
-    )
-    if opts.parallax_filter and len(proj):
-        keep = ~parallax_occluded(proj, calib.camera, calib.T_cam_lidar.t)
-        proj = ProjectedPoints(
-            proj.rows[keep], proj.cols[keep], proj.depth_m[keep], proj.index[keep]
-        )
-    return proj
 
 
 def _fps(t_ns: np.ndarray) -> float:
@@ -132,6 +93,7 @@ def build_sequence(
 
     out = Path(out_dir)
     opts = depth or DepthOptions()
+    opts.check_storable()
     src_name = source.description.get("source", "input")
     t_f = np.asarray(source.frame_times_ns, dtype=np.int64)
     n = int(t_f.size)
@@ -155,6 +117,7 @@ def build_sequence(
     sync_max = np.full(n, np.nan)
     n_view = np.zeros(n, dtype=np.int32)
     per_point = True
+    in_view = replace(opts, mode="sparse")  # the returns only: no completion needed here
     for sp in sync_points(
         t_f,
         source.clouds(),
@@ -163,7 +126,7 @@ def build_sequence(
         trajectory=trajectory,
     ):
         per_point &= sp.per_point_times
-        proj = _project(sp.xyz, calib, opts)
+        proj = cloud_to_depth(sp.xyz, cam, calib.T_cam_lidar, in_view).returns
         n_view[sp.frame_index] = len(proj)
         if len(proj):
             st = sync_error_stats(sp.dt_ns[proj.index])
@@ -174,7 +137,6 @@ def build_sequence(
             f"{src_name}: no LiDAR point falls into the thermal image in any frame: check "
             "T_cam_lidar, the clock offset and that the LiDAR and camera streams overlap in time"
         )
-    gap = beam_gap_px(cam, opts.beam_spacing_deg)
 
     def depth_frames() -> Iterator[np.ndarray]:
         synced = sync_points(
@@ -186,13 +148,10 @@ def build_sequence(
         )
         guides = source.frames() if opts.mode == "guided" else iter(lambda: None, 0)
         for sp, guide in zip(synced, guides, strict=False):
-            d = _project(sp.xyz, calib, opts).to_image(cam.height, cam.width)
-            if opts.mode == "completed":
-                d = complete_depth(d, beam_gap=gap)
-            elif opts.mode == "guided":
+            g = None
+            if opts.mode == "guided":
                 g = to_single_channel(np.asarray(guide), f"{src_name}: thermal frame", False)
-                d = complete_depth_guided(d, g, beam_gap=gap)
-            yield np.minimum(d, np.float32(opts.max_range_m))
+            yield cloud_to_depth(sp.xyz, cam, calib.T_cam_lidar, opts, g).depth_m
 
     # Thermal frames: bit depth from the first frame; all must agree and match the calibration.
     first = to_single_channel(

@@ -31,6 +31,7 @@ import cv2
 import numpy as np
 
 from tirdtrack.core.camera import PinholeCamera
+from tirdtrack.core.lidar import VLP16
 from tirdtrack.core.transforms import RigidTransform
 
 __all__ = [
@@ -39,6 +40,7 @@ __all__ = [
     "parallax_occluded",
     "points_to_depth",
     "project_points",
+    "visible_points",
 ]
 
 log = logging.getLogger(__name__)
@@ -136,8 +138,8 @@ def project_points(
     camera: PinholeCamera,
     T_cam_lidar: RigidTransform,
     *,
-    min_range_m: float = 0.9,
-    max_range_m: float = 100.0,
+    min_range_m: float = VLP16.min_range_m,
+    max_range_m: float = VLP16.max_range_m,
 ) -> ProjectedPoints:
     """Project LiDAR points and z-buffer them (nearest point per pixel wins).
 
@@ -304,16 +306,43 @@ def parallax_occluded(
     return occluded
 
 
+def visible_points(
+    points_lidar: np.ndarray,
+    camera: PinholeCamera,
+    T_cam_lidar: RigidTransform,
+    *,
+    min_range_m: float = VLP16.min_range_m,
+    max_range_m: float = VLP16.max_range_m,
+    parallax_filter: bool = False,
+) -> ProjectedPoints:
+    """The LiDAR returns the camera sees: :func:`project_points`, then optionally the parallax
+    filter (:func:`parallax_occluded`). One entry per occupied pixel; ``index`` carries per-point
+    attributes (firing time) into the image. Arguments as for :func:`points_to_depth`."""
+    proj = project_points(
+        points_lidar, camera, T_cam_lidar, min_range_m=min_range_m, max_range_m=max_range_m
+    )
+    if parallax_filter and len(proj):
+        keep = ~parallax_occluded(proj, camera, T_cam_lidar.t)
+        log.debug("parallax filter removed %d of %d points", len(proj) - int(keep.sum()), len(proj))
+        proj = ProjectedPoints(
+            proj.rows[keep], proj.cols[keep], proj.depth_m[keep], proj.index[keep]
+        )
+    return proj
+
+
 def points_to_depth(
     points_lidar: np.ndarray,
     camera: PinholeCamera,
     T_cam_lidar: RigidTransform,
     *,
-    min_range_m: float = 0.9,
-    max_range_m: float = 100.0,
+    min_range_m: float = VLP16.min_range_m,
+    max_range_m: float = VLP16.max_range_m,
     parallax_filter: bool = False,
 ) -> np.ndarray:
-    """Sparse metric depth image from one LiDAR cloud.
+    """Sparse metric depth image from one LiDAR cloud (:func:`visible_points` as an image).
+
+    The whole cloud → stored-depth pipeline (range limits, completion, clipping) is
+    :func:`tirdtrack.convert.depth.cloud_to_depth`, built on this.
 
     Args:
         points_lidar: ``(N, 3+)`` float, metres, LiDAR frame (x, y, z first).
@@ -326,15 +355,14 @@ def points_to_depth(
     Returns:
         ``(H, W)`` float32, camera-frame **z** in metres (not Euclidean range), 0 = no return.
     """
-    proj = project_points(
-        points_lidar, camera, T_cam_lidar, min_range_m=min_range_m, max_range_m=max_range_m
+    proj = visible_points(
+        points_lidar,
+        camera,
+        T_cam_lidar,
+        min_range_m=min_range_m,
+        max_range_m=max_range_m,
+        parallax_filter=parallax_filter,
     )
-    if parallax_filter and len(proj):
-        occ = parallax_occluded(proj, camera, T_cam_lidar.t)
-        log.debug("parallax filter removed %d of %d points", int(occ.sum()), len(proj))
-        proj = ProjectedPoints(
-            proj.rows[~occ], proj.cols[~occ], proj.depth_m[~occ], proj.index[~occ]
-        )
     return proj.to_image(camera.height, camera.width)
 
 

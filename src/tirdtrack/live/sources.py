@@ -12,7 +12,7 @@ for them, and times the decode of the ones it tracks.
   ``.mcap`` file with ROS 2 (CDR) messages: the thermal ``Image`` / ``CompressedImage`` topic and
   a ``PointCloud2`` topic, replayed at the recorded receive times. Each frame's depth is the
   latest LiDAR sweep received before it, projected with the calibration by the converter's own
-  ``points_to_depth`` (z-buffer, parallax filter); a live follower cannot wait for the next
+  ``cloud_to_depth`` (sparse: z-buffer, parallax filter); a live follower cannot wait for the next
   sweep the way the offline converter does (docs/tracking.md).
 * :class:`VideoSource` — a video file (OpenCV), 8-bit AGC grey at the container's fps.
 """
@@ -150,15 +150,15 @@ class _Sweep:
 
     def depth(self) -> np.ndarray:
         if self._depth is None:
-            from tirdtrack.convert.projection import points_to_depth
+            from tirdtrack.convert.depth import cloud_to_depth
             from tirdtrack.io.bags import pointcloud2_to_cloud
 
             src = self.source
             assert src.calib is not None
             cloud = pointcloud2_to_cloud(self.decode(), None, f"{src.path} {src.lidar_topic}")
-            self._depth = points_to_depth(
-                cloud.xyz, src.calib.camera, src.calib.T_cam_lidar, **src.depth_args
-            )
+            self._depth = cloud_to_depth(
+                cloud.xyz, src.calib.camera, src.calib.T_cam_lidar, src.depth_options
+            ).depth_m
         return self._depth
 
 
@@ -171,7 +171,7 @@ class BagSource(FrameSource):
         image_topic, lidar_topic: default: detected by type and name (``io.bags``).
         tir: the thermal encoding (e.g. counts → °C for a radiometric camera); default from the
             image type (16-bit raw counts, 8-bit AGC).
-        min_range_m, max_range_m, parallax_filter: the projection's (``convert.projection``).
+        min_range_m, max_range_m, parallax_filter: the depth pipeline's (``convert.depth``).
     """
 
     def __init__(
@@ -197,11 +197,11 @@ class BagSource(FrameSource):
         )
         self.image_topic, self.image_type = chosen.image, chosen.image_type
         self.lidar_topic = chosen.lidar if want_lidar else None
-        self.depth_args = {
-            "min_range_m": min_range_m,
-            "max_range_m": max_range_m,
-            "parallax_filter": parallax_filter,
-        }
+        from tirdtrack.convert.depth import DepthOptions
+
+        self.depth_options = DepthOptions(
+            "sparse", min_range_m, max_range_m, parallax_filter=parallax_filter
+        )
         # the first image tells the size and bit depth
         first = next(self.reader.messages([self.image_topic]), None)
         if first is None:

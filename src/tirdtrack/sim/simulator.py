@@ -12,8 +12,8 @@ sweeps are asked for. Each thermal frame is paired with the points fired within 
 rotation, so every direction exactly once) by the project's own sync code
 (:func:`tirdtrack.convert.sync.sync_points`), deskewed to the frame time with the robot's true pose
 (perfect odometry; nothing to do when the robot stands), and projected with the project's LiDAR →
-depth code (:func:`tirdtrack.convert.projection.points_to_depth`), exactly as a recorded log is
-converted.
+depth pipeline (:func:`tirdtrack.convert.depth.cloud_to_depth`, sparse), exactly as a recorded
+log is converted.
 
 World frame: x, y on the floor, z up. Base frame: x forward, y left, z up on the floor under the
 camera. Every random draw comes from a generator seeded by ``(seed, stream, index)``, so frames,
@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from tirdtrack.convert.projection import points_to_depth
+from tirdtrack.convert.depth import DepthOptions, cloud_to_depth
 from tirdtrack.convert.sync import SyncedPoints, sync_points
 from tirdtrack.core.camera import PinholeCamera
 from tirdtrack.core.transforms import RigidTransform, rot_x, rot_z
@@ -62,7 +62,7 @@ class Rig:
         camera_height_m, camera_pitch_deg: mounting (pitch > 0 looks down).
         lidar_offset_m: LiDAR optical centre relative to the camera's, base axes (x forward,
             y left, z up); default 10 cm to the left, i.e. beside the camera.
-        parallax_filter: passed to ``points_to_depth`` for the dataset's depth maps.
+        parallax_filter: the depth pipeline's (``convert.depth``) for the dataset's depth maps.
         vary_camera: apply the scenario's per-sequence camera variation (focus, noise, fixed
             pattern, AGC style; ``ScenarioSpec.camera``) on top of ``thermal``. A scenario's
             viewpoint (an elevated mounting) applies either way.
@@ -217,6 +217,13 @@ class Simulator:
         self.T_base_cam = self.rig.T_base_cam()
         self.T_base_lidar = self.rig.T_base_lidar()
         self.T_cam_lidar = self.rig.T_cam_lidar()
+        #: The dataset's depth maps: sparse, within the LiDAR's range (``convert.depth``).
+        self.depth_options = DepthOptions(
+            mode="sparse",
+            min_range_m=self.rig.lidar.min_range_m,
+            max_range_m=self.rig.lidar.max_range_m,
+            parallax_filter=self.rig.parallax_filter,
+        )
         H, W = self.camera.height, self.camera.width
         u, v = np.meshgrid(np.arange(W, dtype=np.float64), np.arange(H, dtype=np.float64))
         xn, yn = self.camera.undistort_normalized(
@@ -731,14 +738,7 @@ class Simulator:
         xyz_l = synced.xyz
         if not self.spec.robot.is_static and len(xyz_l):
             xyz_l = self._deskew(xyz_l, synced.dt_ns, t_ns)
-        depth = points_to_depth(
-            xyz_l,
-            self.camera,
-            self.T_cam_lidar,
-            min_range_m=self.rig.lidar.min_range_m,
-            max_range_m=self.rig.lidar.max_range_m,
-            parallax_filter=self.rig.parallax_filter,
-        )
+        depth = cloud_to_depth(xyz_l, self.camera, self.T_cam_lidar, self.depth_options).depth_m
         if self.rgb_lighting is not None:
             from .rgb import render_rgb
 
