@@ -10,6 +10,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from tirdtrack.core.depth import MAX_STORABLE_RANGE_M
+from tirdtrack.core.lidar import VLP16
+
 
 def _box(text: str) -> tuple[float, float, float, float]:
     parts = text.replace(" ", "").split(",")
@@ -61,8 +64,18 @@ def add_parser(
         help="LiDAR poses 't_ns x y z qx qy qz qw' per line (LiDAR clock) to deskew each sweep",
     )
     p.add_argument("--no-parallax-filter", action="store_true", help="keep occluded points")
-    p.add_argument("--min-range", type=float, default=0.9, help="LiDAR min range, m (default 0.9)")
-    p.add_argument("--max-range", type=float, default=65.0, help="LiDAR max range, m (<= 65)")
+    p.add_argument(
+        "--min-range",
+        type=float,
+        default=VLP16.min_range_m,
+        help=f"LiDAR min range, m (default {VLP16.min_range_m})",
+    )
+    p.add_argument(
+        "--max-range",
+        type=float,
+        default=MAX_STORABLE_RANGE_M,
+        help=f"LiDAR max range, m (<= {MAX_STORABLE_RANGE_M:g})",
+    )
     return p
 
 

@@ -9,6 +9,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from tirdtrack.core.depth import MAX_STORABLE_RANGE_M
+from tirdtrack.core.lidar import VLP16
+
 
 def add_parser(
     subparsers: argparse._SubParsersAction, name: str, help_text: str
@@ -49,12 +52,22 @@ def add_parser(
         help="metric range of the preview colormap (default 0 20)",
     )
     p.add_argument("--no-parallax-filter", action="store_true", help="keep occluded points")
-    p.add_argument("--min-range", type=float, default=0.9, help="LiDAR min range, m (default 0.9)")
-    p.add_argument("--max-range", type=float, default=65.0, help="LiDAR max range, m (<= 65)")
+    p.add_argument(
+        "--min-range",
+        type=float,
+        default=VLP16.min_range_m,
+        help=f"LiDAR min range, m (default {VLP16.min_range_m})",
+    )
+    p.add_argument(
+        "--max-range",
+        type=float,
+        default=MAX_STORABLE_RANGE_M,
+        help=f"LiDAR max range, m (<= {MAX_STORABLE_RANGE_M:g})",
+    )
     p.add_argument(
         "--beam-spacing",
         type=float,
-        default=2.0,
+        default=VLP16.beam_spacing_deg,
         metavar="DEG",
         help="LiDAR beam spacing for --complete (VLP-16: 2.0, Puck Hi-Res: 1.33)",
     )
@@ -64,7 +77,7 @@ def add_parser(
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from tirdtrack.convert.depth import MAX_STORABLE_RANGE_M, DepthOptions, cloud_to_depth
+    from tirdtrack.convert.depth import DepthOptions, cloud_to_depth
     from tirdtrack.io.calibration import load_calibration
     from tirdtrack.io.images import write_image
     from tirdtrack.io.pointcloud import read_pointcloud

@@ -32,6 +32,7 @@ from tirdtrack.convert.sync import (
     sync_error_stats,
     sync_points,
 )
+from tirdtrack.core.depth import DEPTH_SCALE_M
 from tirdtrack.core.sequence import SequenceMeta, TirEncoding
 from tirdtrack.io.calibration import Calibration, calibration_to_dict
 from tirdtrack.io.pointcloud import PointCloud
@@ -195,7 +196,7 @@ def build_sequence(
         fps=_fps(t_f),
         t_ns=tuple(int(v) for v in t_f),
         tir=TirEncoding(bit_depth=bits, kind="raw" if bits == 16 else "agc"),
-        depth_scale_m=0.001,
+        depth_scale_m=DEPTH_SCALE_M,
         depth_kind="sparse" if opts.mode == "sparse" else "completed",
         camera=cam,
         T_cam_lidar=calib.T_cam_lidar,

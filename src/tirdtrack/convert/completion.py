@@ -38,6 +38,7 @@ import cv2
 import numpy as np
 
 from tirdtrack.core.camera import PinholeCamera
+from tirdtrack.core.lidar import VLP16
 
 __all__ = [
     "beam_gap_px",
@@ -64,7 +65,7 @@ _DIAMOND_5 = np.array(
 )
 
 
-def beam_gap_px(camera: PinholeCamera, beam_spacing_deg: float = 2.0) -> float:
+def beam_gap_px(camera: PinholeCamera, beam_spacing_deg: float = VLP16.beam_spacing_deg) -> float:
     """Vertical pixel distance between adjacent scanlines at the image centre.
 
     VLP-16: 2.0°; Puck Hi-Res: 1.33° (reference §1.1). At 256×192 with fy ≈ 274.5: ≈9.6 px.

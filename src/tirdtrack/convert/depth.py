@@ -6,7 +6,7 @@ follower's bag sources: range limits → projection and z-buffer (nearest return
 → optional parallax filter (:mod:`.projection`) → optional completion (:mod:`.completion`,
 ``"completed"`` or thermal-``"guided"``) → values clipped to ``max_range_m``. The result is metric
 depth (float32 metres of camera-frame z, 0 = no return); storing it as uint16 millimetres is
-:func:`tirdtrack.core.depth.depth_to_raw`'s job.
+:func:`tirdtrack.core.depth.depth_to_raw`'s job (every writer's).
 """
 
 from __future__ import annotations
@@ -18,13 +18,12 @@ import numpy as np
 from tirdtrack.convert.completion import beam_gap_px, complete_depth, complete_depth_guided
 from tirdtrack.convert.projection import ProjectedPoints, visible_points
 from tirdtrack.core.camera import PinholeCamera
+from tirdtrack.core.depth import MAX_STORABLE_RANGE_M
 from tirdtrack.core.lidar import VLP16
 from tirdtrack.core.transforms import RigidTransform
 
 __all__ = ["DEPTH_MODES", "MAX_STORABLE_RANGE_M", "CloudDepth", "DepthOptions", "cloud_to_depth"]
 
-#: uint16 millimetres hold at most 65.535 m: the farthest range a stored depth map may ask for.
-MAX_STORABLE_RANGE_M = 65.0
 DEPTH_MODES = ("sparse", "completed", "guided")
 
 

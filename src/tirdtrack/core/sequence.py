@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from .camera import MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, PinholeCamera, image_size_fault
+from .depth import DEPTH_SCALE_M
 from .modalities import MODALITIES, MODALITY_SPECS, modality_spec
 from .transforms import RigidTransform
 
@@ -107,7 +108,7 @@ class SequenceMeta:
     fps: float = 25.0
     t_ns: tuple[int, ...] = ()
     tir: TirEncoding | None = field(default_factory=TirEncoding)
-    depth_scale_m: float = 0.001
+    depth_scale_m: float = DEPTH_SCALE_M
     depth_kind: str = "sparse"
     camera: PinholeCamera | None = None
     T_cam_lidar: RigidTransform | None = None

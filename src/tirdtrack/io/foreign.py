@@ -27,12 +27,13 @@ from typing import Any
 
 import numpy as np
 
+from tirdtrack.core.depth import DEPTH_SCALE_M, depth_to_metres
 from tirdtrack.core.errors import read_text_bounded
 from tirdtrack.core.sequence import Sequence, SequenceMeta, TirEncoding
 
 from . import DatasetError
 from .images import IMAGE_SUFFIXES, read_image
-from .sequence_folder import depth_to_metres, read_groundtruth, read_text_lines
+from .sequence_folder import read_groundtruth, read_text_lines
 
 __all__ = ["numbered_images", "read_depthtrack", "read_got10k", "read_lsotb", "read_rgbt234"]
 
@@ -121,7 +122,7 @@ class _ForeignLoader:
                 raise DatasetError(
                     f"{path}: depth frame {index} is {img.dtype}, expected uint16 millimetres"
                 )
-            return depth_to_metres(img, 0.001)
+            return depth_to_metres(img, DEPTH_SCALE_M)
         return img
 
 

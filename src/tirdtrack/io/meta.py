@@ -23,6 +23,7 @@ import numpy as np
 
 from tirdtrack.core.atomic import atomic_write_text
 from tirdtrack.core.camera import PinholeCamera
+from tirdtrack.core.depth import DEPTH_SCALE_M
 from tirdtrack.core.errors import MAX_JSON_BYTES, MAX_NESTING, load_json_bounded
 from tirdtrack.core.sequence import MODALITIES, SCHEMA_VERSION, SequenceMeta, TirEncoding
 from tirdtrack.core.transforms import RigidTransform
@@ -239,7 +240,7 @@ def meta_from_dict(d: Mapping[str, Any], where: str = META_FILE) -> SequenceMeta
     fps = _number(where, "fps", fields.get("fps", 25.0)) or 0.0
     if fps <= 0:
         raise _fail(where, f"key 'fps' must be > 0, got {fields['fps']!r}")
-    scale = _number(where, "depth_scale_m", fields.get("depth_scale_m", 0.001)) or 0.0
+    scale = _number(where, "depth_scale_m", fields.get("depth_scale_m", DEPTH_SCALE_M)) or 0.0
     if not _DEPTH_SCALE_RANGE[0] <= scale <= _DEPTH_SCALE_RANGE[1]:
         raise _fail(
             where,

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from tirdtrack.core.atomic import atomic_write, atomic_write_text
+from tirdtrack.core.depth import depth_to_metres, depth_to_raw
 from tirdtrack.core.errors import read_text_bounded
 from tirdtrack.core.modalities import modality_spec
 from tirdtrack.core.sequence import MODALITIES, Sequence, SequenceMeta
@@ -37,6 +38,7 @@ from .images import read_image, write_image
 from .meta import META_FILE, PER_FRAME_FILE, read_meta, write_meta
 from .npyfile import read_npz_checked
 
+# depth_to_metres is core.depth's (the one metres <-> millimetres conversion), re-exported.
 __all__ = [
     "GROUNDTRUTH_FILE",
     "depth_to_metres",
@@ -57,8 +59,6 @@ _SPLIT_RE = re.compile(r"[,\s]+")
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 #: names ``numpy.savez`` takes as its own keyword arguments.
 _NPZ_RESERVED = ("file", "args", "allow_pickle")
-#: the largest value a uint16 depth PNG holds; 0 is reserved for "no return".
-_DEPTH_MAX_RAW = 65535
 #: largest text file (ground truth, results, list.txt): a million lines of boxes fit 5 times.
 MAX_TEXT_BYTES = 256 << 20
 
@@ -193,20 +193,13 @@ def _encode_depth(depth_m: np.ndarray, index: int, meta: SequenceMeta) -> np.nda
         raise ValueError(
             f"write_sequence {meta.name}: depth frame {index} is uint16; pass metres as float32"
         )
-    d = d.astype(np.float64)
-    if not np.all(np.isfinite(d)) or d.min(initial=0.0) < 0:
-        raise ValueError(
-            f"write_sequence {meta.name}: depth frame {index} has negative or non-finite values "
-            "(use 0 for no return)"
-        )
-    raw = np.rint(d / meta.depth_scale_m)
-    if raw.max(initial=0.0) > _DEPTH_MAX_RAW:
-        raise ValueError(
-            f"write_sequence {meta.name}: depth frame {index} reaches {d.max():.3f} m, beyond the "
-            f"{_DEPTH_MAX_RAW * meta.depth_scale_m:.3f} m a uint16 holds at depth_scale_m="
-            f"{meta.depth_scale_m}; clip the range upstream or declare a larger depth_scale_m"
-        )
-    return raw.astype(np.uint16)
+    try:
+        return depth_to_raw(d, meta.depth_scale_m)
+    except ValueError as exc:
+        fault = str(exc)
+        if fault.startswith("reaches"):
+            fault += "; clip the range upstream or declare a larger depth_scale_m"
+        raise ValueError(f"write_sequence {meta.name}: depth frame {index} {fault}") from None
 
 
 def write_sequence(
@@ -382,17 +375,6 @@ class _FrameLoader:
         if self.modality == "depth":
             return depth_to_metres(img, self.scale)
         return img
-
-
-def depth_to_metres(raw: np.ndarray, scale_m: float = 0.001) -> np.ndarray:
-    """uint16 depth in units of ``scale_m`` → same-shape float32 metres (0 stays 0 = no return)."""
-    inv = 1.0 / scale_m
-    k = round(inv)
-    if abs(inv - k) < 1e-9 * inv:
-        # Scale 1/k (mm: k = 1000): float32 division by k is correctly rounded, so each value is
-        # the float32 nearest the true metres, and it is ~3x faster than a float64 product.
-        return raw.astype(np.float32) / np.float32(k)
-    return (raw * scale_m).astype(np.float32)
 
 
 def read_sequence(path: str | Path, check_all_frames: bool = False) -> Sequence:

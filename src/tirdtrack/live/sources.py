@@ -28,6 +28,8 @@ from typing import Any
 
 import numpy as np
 
+from tirdtrack.core.depth import MAX_STORABLE_RANGE_M
+from tirdtrack.core.lidar import VLP16
 from tirdtrack.core.sequence import Frame, SequenceMeta, TirEncoding
 from tirdtrack.io.calibration import Calibration
 
@@ -181,8 +183,8 @@ class BagSource(FrameSource):
         image_topic: str | None = None,
         lidar_topic: str | None = None,
         tir: TirEncoding | None = None,
-        min_range_m: float = 0.9,
-        max_range_m: float = 65.0,
+        min_range_m: float = VLP16.min_range_m,
+        max_range_m: float = MAX_STORABLE_RANGE_M,
         parallax_filter: bool = True,
     ) -> None:
         from tirdtrack.io.bags import choose_topics

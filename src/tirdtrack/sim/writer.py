@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from tirdtrack import __version__
+from tirdtrack.core.depth import DEPTH_SCALE_M, depth_to_raw
 from tirdtrack.core.sequence import SequenceMeta, TirEncoding
 from tirdtrack.io.calibration import Calibration, save_calibration
 from tirdtrack.io.images import write_image
@@ -113,7 +114,7 @@ def simulate_sequence(
     for f in sim.frames(n_frames):
         i = f.index
         tir_frames[i], gt[i] = (f.agc if agc8 else f.tir), f.box_xywh
-        depth_mm[i] = np.rint(f.depth_m.astype(np.float64) / 0.001).astype(np.uint16)
+        depth_mm[i] = depth_to_raw(f.depth_m)
         vis_frac[i], vis_px[i], xyz[i] = f.visible_fraction, f.visible_px, f.target_xyz_cam
         if rgbs is not None:
             rgbs[i] = f.rgb
@@ -133,7 +134,7 @@ def simulate_sequence(
         fps=rig.fps,
         t_ns=tuple(t_ns),
         tir=TirEncoding(8, "agc") if agc8 else tir_encoding(),
-        depth_scale_m=0.001,
+        depth_scale_m=DEPTH_SCALE_M,
         depth_kind="sparse",
         camera=camera,
         T_cam_lidar=sim.T_cam_lidar,
@@ -160,7 +161,7 @@ def simulate_sequence(
             DEPTH_TRUE_DIR: {
                 "folder": DEPTH_TRUE_DIR,
                 "format": "uint16 png",
-                "scale_m": 0.001,
+                "scale_m": DEPTH_SCALE_M,
                 "content": "dense true camera-z depth, 0 = none",
             },
             "per_frame": {
@@ -183,7 +184,7 @@ def simulate_sequence(
         meta,
         gt,
         iter(tir_frames),
-        (d * 0.001 for d in depth_mm),
+        (d * DEPTH_SCALE_M for d in depth_mm),
         None if rgbs is None else iter(rgbs),
         per_frame={"visible_fraction": vis_frac, "visible_px": vis_px, "target_xyz_cam": xyz},
     )
