@@ -9,10 +9,13 @@ import numpy as np
 import pytest
 
 from tirdtrack.cli.main import main
+from tirdtrack.convert.depth import DepthOptions, cloud_to_depth
 from tirdtrack.convert.synthetic import R_CAM_LIDAR
 from tirdtrack.core.camera import PinholeCamera
+from tirdtrack.core.depth import depth_to_raw
 from tirdtrack.core.transforms import RigidTransform
-from tirdtrack.io.calibration import Calibration, save_calibration
+from tirdtrack.io.calibration import Calibration, load_calibration, save_calibration
+from tirdtrack.io.pointcloud import read_pointcloud
 
 
 def test_kitti_frame_depth_png(shared_data: Path, tmp_path: Path, capsys) -> None:
@@ -43,6 +46,13 @@ def test_kitti_frame_depth_png(shared_data: Path, tmp_path: Path, capsys) -> Non
     assert np.count_nonzero(d) / d.size == pytest.approx(0.045, abs=0.002)
     assert cv2.imread(str(prev)).shape == (370, 1224, 3)
     assert "% fill" in capsys.readouterr().out
+    # the PNG is the one pipeline's depth, stored by the one mm encoder (as convert stores it)
+    calib = load_calibration(root / "calib.txt", (1224, 370))
+    cloud = read_pointcloud(root / "velodyne.bin")
+    made = cloud_to_depth(
+        cloud.xyz, calib.camera, calib.T_cam_lidar, DepthOptions(parallax_filter=False)
+    )
+    np.testing.assert_array_equal(d, depth_to_raw(made.depth_m))
 
 
 def test_vlp16_pcap_completed(shared_data: Path, tmp_path: Path) -> None:

@@ -26,8 +26,9 @@ def test_written_frames_match_the_simulator(tmp_path: Path) -> None:
             d, np.rint(f.depth_m.astype(np.float64) / 0.001) * 0.001, atol=1e-6
         )
         true_mm = read_image(out / DEPTH_TRUE_DIR / f"{f.index:06d}.png")
-        ref = np.clip(np.rint(f.depth_true_m * 1000), 0, 65535).astype(np.uint16)
-        np.testing.assert_array_equal(true_mm, ref)  # beyond 65.5 m (outdoors) saturates
+        # exact rounding: a float32 times 1000 is exact in float64; beyond 65.5 m saturates
+        ref = np.minimum(np.rint(f.depth_true_m.astype(np.float64) * 1000), 65535)
+        np.testing.assert_array_equal(true_mm, ref.astype(np.uint16))
         np.testing.assert_array_equal(seq.gt_xywh[f.index], f.box_xywh)
         assert seq.per_frame["visible_px"][f.index] == f.visible_px
         assert seq.per_frame["visible_fraction"][f.index] == pytest.approx(f.visible_fraction)

@@ -75,9 +75,8 @@ def add_parser(
 
 
 def run(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from tirdtrack.convert.depth import DepthOptions, cloud_to_depth
+    from tirdtrack.core.depth import depth_to_raw
     from tirdtrack.io.calibration import load_calibration
     from tirdtrack.io.images import write_image
     from tirdtrack.io.pointcloud import read_pointcloud
@@ -113,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
             f"{args.cloud}: none of its {len(cloud)} points falls into the "
             f"{cam.width}x{cam.height} image of {args.calib}"
         )
-    write_image(args.out, np.rint(depth * 1000.0).astype(np.uint16))
+    write_image(args.out, depth_to_raw(depth))
     if args.preview is not None:
         from tirdtrack.io.preview import colorize_depth
 

@@ -119,7 +119,7 @@ def simulate_sequence(
         if rgbs is not None:
             rgbs[i] = f.rgb
         t_ns.append(f.t_ns)
-        true_mm = np.clip(np.rint(f.depth_true_m * 1000.0), 0, 65535).astype(np.uint16)
+        true_mm = depth_to_raw(f.depth_true_m, saturate=True)  # far outdoor walls saturate
         write_image(out / DEPTH_TRUE_DIR / frame_name(i), true_mm)
         if raw:
             # Log layout: file stems are timestamps in ns (what `tirdtrack convert` reads).
