@@ -1,7 +1,10 @@
 # Phase 2, continued (issue 15): the shipped TIR-D (tird_nano, 6 x 2048 pairs) trained on for
-# 9 x 3072 more pairs with simulator v2 beside v1, real thermal HIT-UAV people (no depth) at the
+# 9 x 3072 more pairs with simulator v2, real thermal HIT-UAV people (no depth) at the
 # same weight as all simulated data, and depth dropout 0.3:
 #   tirdtrack train configs/train/tird_nano_long.yaml --init ckpt:runs/tird_nano-001/final.pt
+# The run reported in docs/results.md also read the simulator-v1 train cache of the earlier runs
+# (`{path: cache/sim/train, weight: 0.5}` beside v2 at 0.5; its runs/…/config.yaml has it): a
+# fresh clone cannot make v1 any more, so this file trains on v2 alone.
 # A warm restart at half the base rate (rest 5e-4, trunks 1e-4), cosine to 1 % of it.
 _base_: [../models/tird_nano.yaml, base_fast.yaml]
 name: tird_nano_long
@@ -9,8 +12,7 @@ model:
   optional_modalities: [depth]
 data:
   train:
-    - {path: cache/sim/train, weight: 0.5}
-    - {path: cache/sim/train, sim_suite: train, weight: 0.5}
+    - {path: cache/sim/train, sim_suite: train, weight: 1.0}
     - {path: ../shared/data/hituav_person/train.json, weight: 1.0}
   augment: {tir_agc_prob: 0.5, modality_dropout: {depth: 0.3}}
   num_workers: 0
