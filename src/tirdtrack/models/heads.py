@@ -10,16 +10,34 @@ give a target-centre heat map (1 channel, logits), the box size (2, sigmoid, cro
 the sub-cell centre offset (2, sigmoid) on the search grid, as CenterNet / OSTrack do. Every cell is
 supervised (focal loss on a Gaussian around the true centre), which is why it learns from far fewer
 samples than the corner head's two soft-argmax points; its peak is also a presence confidence.
+
+Each head owns its loss: ``head.loss(outputs, targets, weights)`` reads the keys that head put
+into the network's output dict (``SearchOutput.as_dict()``) and returns the weighted total with
+its named parts, so the trainer asks the head it trains instead of guessing from the keys.
+Corner head: 5·L1 + 2·(1 − GIoU) on positives. Centre head: CenterNet's focal loss on the heat
+map (Gaussian target around the true centre cell, every cell of a negative a background cell)
+plus the same L1/GIoU on the box read at the true centre cell, as CenterNet trains its size and
+offset maps. Score head: BCE on every sample.
 """
 
 from __future__ import annotations
 
 import itertools
+from collections.abc import Mapping
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
+from tirdtrack.core.boxes import torch_box_giou, torch_box_iou
+
+from .losses import LossTargets, LossWeights, center_targets, focal_loss
+
 __all__ = ["CenterHead", "CornerHead", "ScoreHead", "SearchMerge", "box_at_cells", "decode_center"]
+
+
+#: a head's loss: the weighted total and its named parts (not yet detached)
+LossParts = tuple[torch.Tensor, dict[str, torch.Tensor]]
 
 
 def _conv_bn_relu(cin: int, cout: int) -> nn.Sequential:
@@ -78,6 +96,32 @@ class CornerHead(nn.Module):
             * self.stride
         )
         return corners / scale
+
+    def loss(
+        self, outputs: Mapping[str, torch.Tensor], targets: LossTargets, weights: LossWeights
+    ) -> LossParts:
+        """``l1·L1 + giou·(1 − GIoU)`` of ``outputs["boxes_xyxy"]`` ``(B, 4)`` on the positives.
+
+        Parts ``l1``, ``giou`` and (with positives) ``iou``, the mean IoU of those boxes.
+        """
+        pred = outputs["boxes_xyxy"].float()
+        pos = targets.positive
+        parts: dict[str, torch.Tensor] = {}
+        if not bool(pos.any()):
+            # keep the graph connected (DDP expects every rank to produce gradients)
+            total = pred.sum() * 0.0
+            parts["l1"] = total.detach()
+            parts["giou"] = total.detach()
+            return total, parts
+        pred, gt = pred[pos], targets.gt_xyxy[pos]
+        l1 = F.l1_loss(pred, gt)
+        giou = (1.0 - torch_box_giou(pred, gt)).mean()
+        parts["l1"] = l1
+        parts["giou"] = giou
+        total = weights.l1 * l1 + weights.giou * giou
+        with torch.no_grad():
+            parts["iou"] = torch_box_iou(pred, gt).mean()
+        return total, parts
 
 
 def box_at_cells(
@@ -148,6 +192,45 @@ class CenterHead(nn.Module):
         offset = torch.sigmoid(self.offset(x))
         return logits, size, offset
 
+    def loss(
+        self, outputs: Mapping[str, torch.Tensor], targets: LossTargets, weights: LossWeights
+    ) -> LossParts:
+        """``focal·focal + l1·L1 + giou·(1 − GIoU)`` of the centre maps.
+
+        Reads ``center_logits`` ``(B, H, W)``, ``size_map`` / ``offset_map`` ``(B, 2, H, W)``
+        and ``boxes_xyxy`` (the decoded box, for the logged ``iou``). The focal loss is
+        normalised by the positive count; L1/GIoU use the box at the true centre cell.
+        """
+        logits = outputs["center_logits"].float()
+        height, width = logits.shape[-2:]
+        gt = targets.gt_xyxy
+        pos = targets.positive
+        heat, row, col, _ = center_targets(gt, height, width)
+        heat = heat * pos.reshape(-1, 1, 1).to(heat.dtype)  # negatives: no target anywhere
+        focal = focal_loss(logits, heat, float(pos.sum()))
+        parts: dict[str, torch.Tensor] = {"focal": focal}
+        total = weights.focal * focal
+        if not bool(pos.any()):
+            parts["l1"] = parts["giou"] = (logits.sum() * 0.0).detach()
+            # keep the size and offset maps in the graph (DDP), adding exact zeros
+            total = total + outputs["size_map"].sum() * 0.0 + outputs["offset_map"].sum() * 0.0
+            return total, parts
+        pred = box_at_cells(
+            outputs["size_map"].float()[pos],
+            outputs["offset_map"].float()[pos],
+            row[pos],
+            col[pos],
+        )
+        target = gt[pos]
+        l1 = F.l1_loss(pred, target)
+        giou = (1.0 - torch_box_giou(pred, target)).mean()
+        parts["l1"] = l1
+        parts["giou"] = giou
+        with torch.no_grad():
+            # what tracking will see: the box at the heat map's maximum
+            parts["iou"] = torch_box_iou(outputs["boxes_xyxy"].float()[pos], target).mean()
+        return total + weights.l1 * l1 + weights.giou * giou, parts
+
 
 class ScoreHead(nn.Module):
     """STARK-ST ``cls_head``: 3-layer MLP (ReLU between) from the decoder output to one logit."""
@@ -164,6 +247,15 @@ class ScoreHead(nn.Module):
             if i < len(self.layers) - 1:
                 hs = torch.relu(hs)
         return hs.squeeze(-1)
+
+    def loss(
+        self, outputs: Mapping[str, torch.Tensor], targets: LossTargets, weights: LossWeights
+    ) -> LossParts:
+        """``score·BCE`` of ``outputs["score_logits"]`` ``(B,)`` against the labels (part
+        ``score``)."""
+        logits = outputs["score_logits"].reshape(-1).float()
+        bce = F.binary_cross_entropy_with_logits(logits, targets.label)
+        return weights.score * bce, {"score": bce}
 
 
 class SearchMerge(nn.Module):

@@ -233,8 +233,12 @@ class Trainer:
         self.amp = amp_dtype(self.tcfg.amp, device)
         use_scaler = self.amp == torch.float16 and device.type == "cuda"
         self.scaler = torch.amp.GradScaler("cuda") if use_scaler else None
-        self.objective = Objective(
-            self.tcfg.stage, self.tcfg.l1_weight, self.tcfg.giou_weight, self.tcfg.score_weight
+        self.objective = Objective.for_stage(
+            self.model,
+            self.tcfg.stage,
+            self.tcfg.l1_weight,
+            self.tcfg.giou_weight,
+            self.tcfg.score_weight,
         )
         if self.dist.distributed:
             ids = [device.index] if device.type == "cuda" else None
