@@ -248,10 +248,12 @@ def test_overfits_one_batch(tiny) -> None:  # type: ignore[no-untyped-def]
 def test_best_checkpoint_is_the_best_validation(  # type: ignore[no-untyped-def]
     tmp_path: Path, tiny, sim_generator, monkeypatch
 ) -> None:
-    from tirdtrack.train.trainer import Trainer
+    from tirdtrack.train.hooks import TrackerValidation
 
     scripted = {1: 0.20, 2: 0.50, 3: 0.50, 4: 0.30}  # epoch 2 is best; a tie does not replace it
-    monkeypatch.setattr(Trainer, "validate_ao", lambda self: {"val/ao": scripted[self.epoch]})
+    monkeypatch.setattr(
+        TrackerValidation, "evaluate", lambda self: {"val/ao": scripted[self.trainer.epoch]}
+    )
     over = [*tiny, "train.epochs=4", "train.val_every=1", "train.keep_last=1"]
     cfg = load_config(CONFIGS / "stark_t_fast.yaml", over)
     res = train(cfg, out=tmp_path / "runs", base_dir=tmp_path, sim_generator=sim_generator)
@@ -270,12 +272,12 @@ def test_best_checkpoint_is_the_best_validation(  # type: ignore[no-untyped-def]
 def test_a_failing_validation_keeps_the_epoch_and_resume_finishes(  # type: ignore[no-untyped-def]
     tmp_path: Path, tiny, sim_generator, monkeypatch
 ) -> None:
-    from tirdtrack.train.trainer import Trainer
+    from tirdtrack.train.hooks import TrackerValidation
 
     def broken(self):  # type: ignore[no-untyped-def]
         raise RuntimeError("validation tracker broke")
 
-    monkeypatch.setattr(Trainer, "validate_ao", broken)
+    monkeypatch.setattr(TrackerValidation, "evaluate", broken)
     over = [*tiny, "train.epochs=2", "train.val_every=2", "train.checkpoint_every=0"]
     cfg = load_config(CONFIGS / "stark_t_fast.yaml", over)
     with pytest.raises(RuntimeError, match="validation tracker broke"):
@@ -284,7 +286,7 @@ def test_a_failing_validation_keeps_the_epoch_and_resume_finishes(  # type: igno
     kept = latest_checkpoint(run)
     assert kept is not None and kept.name == "epoch_0002.pt"  # checkpoint_every=0 saved none
     assert not (run / "final.pt").exists()
-    monkeypatch.setattr(Trainer, "validate_ao", lambda self: {"val/ao": 0.5})
+    monkeypatch.setattr(TrackerValidation, "evaluate", lambda self: {"val/ao": 0.5})
     res = train(None, resume=run, base_dir=tmp_path, sim_generator=sim_generator)
     assert res.epochs_done == 2 and res.final_checkpoint is not None
     torch.testing.assert_close(_params(res.final_checkpoint), _params(kept))

@@ -163,6 +163,9 @@ class TrainConfig:
         val_ao: also run the real tracker (``tirdtrack.track.NetTracker`` with the ``track``
             section) over the validation sequences and report GOT-10k AO / SR@0.5 (``val/ao``).
         val_ao_sequences: how many validation sequences the tracker runs on (0 = all).
+        early_stop_patience: stop once this many validations in a row have not improved the
+            selection score (``val/ao``, else ``val/iou``) by more than
+            ``early_stop_min_delta`` over the best so far; 0 = never stop early (default).
         init_parts: what ``--init thermal:``/``stark:`` copies (``tirdtrack.models.transfer``
             parts; the paper's transfer: backbones into every stream, transformer and heads).
         init_streams: which streams receive the per-stream parts (empty = all); ``[tir]``
@@ -196,6 +199,8 @@ class TrainConfig:
     val_samples: int = 500
     val_ao: bool = True
     val_ao_sequences: int = 0
+    early_stop_patience: int = 0
+    early_stop_min_delta: float = 0.0
     log_every: int = 20
     progress: bool = True
     tensorboard: bool = True
@@ -213,6 +218,11 @@ class TrainConfig:
             )
         if self.keep_last < 1:
             raise ValueError(f"train.keep_last must be >= 1, got {self.keep_last}")
+        if self.early_stop_patience < 0 or self.early_stop_min_delta < 0:
+            raise ValueError(
+                "train.early_stop_patience and train.early_stop_min_delta must be >= 0, got "
+                f"{self.early_stop_patience} and {self.early_stop_min_delta}"
+            )
 
 
 @dataclass(frozen=True)

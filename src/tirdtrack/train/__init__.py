@@ -1,11 +1,13 @@
-"""Training: objective, optimiser groups, warm-up + cosine schedule, trainer (AMP, DDP, resume).
+"""Training: objective, optimiser groups, warm-up + cosine schedule, trainer (AMP, DDP, resume)
+and its hooks (validation, checkpoints, logs, early stop).
 
 ``train(cfg, ...)`` runs one stage (what ``tirdtrack train`` calls); the pieces are public for
 tests and for other loops: ``Objective``, ``build_optimizer`` / ``param_groups``,
-``build_scheduler`` / ``lr_factor``, ``Trainer``.
+``build_scheduler`` / ``lr_factor``, ``Trainer``, ``Hook`` (and ``tirdtrack.train.hooks``).
 """
 
 from .curves import plot_learning_curves, read_metrics
+from .hooks import Hook
 from .objective import Objective, gt_xyxy_clamped
 from .optim import build_optimizer, check_param_groups, freeze_for_stage, param_groups
 from .run import INIT_KINDS, apply_init, parse_init, setup_distributed, train
@@ -22,6 +24,7 @@ from .trainer import (
 __all__ = [
     "INIT_KINDS",
     "DistInfo",
+    "Hook",
     "Objective",
     "TrainResult",
     "Trainer",

@@ -31,13 +31,12 @@ from tirdtrack.config.loader import load_config
 from tirdtrack.config.schema import ExperimentConfig
 from tirdtrack.data.sources import SimGenerator
 
+from .runtime import DistInfo, resolve_device
 from .trainer import (
-    DistInfo,
     Trainer,
     TrainResult,
     latest_checkpoint,
     make_run_dir,
-    resolve_device,
     write_resolved_config,
 )
 

@@ -1,4 +1,4 @@
-"""The trainer: epochs of pair batches, AMP, DDP, checkpoints, exact resume, validation, logs.
+"""The trainer: epochs of pair batches, AMP, DDP, exact resume; everything else is a hook.
 
 One code path runs on a CPU, one GPU, or many processes under ``torchrun`` (DDP; NCCL on GPUs,
 gloo on CPUs). Exactness of resume rests on three facts: every sample is a pure function of
@@ -7,28 +7,30 @@ of every epoch from ``(seed, epoch, rank)``; checkpoints are written at epoch en
 model, optimiser, scheduler and AMP scaler states with the epoch and iteration counters. A run
 killed after epoch ``e`` and resumed therefore ends with the same weights as one never stopped.
 
+Validation, checkpoints, logs and early stopping are :mod:`~tirdtrack.train.hooks`, called by
+``fit`` around the epochs; ``default_hooks`` builds them from the ``train`` section.
+
 Run directory (``make_run_dir``; auto-numbered ``<root>/<name>-NNN``)::
 
     config.yaml       the resolved experiment config
     train.log         the log of rank 0
-    metrics.jsonl     one JSON line per epoch (loss parts, lr per group, validation)
-    tb/               TensorBoard scalars
-    checkpoints/      epoch_NNNN.pt, the last ``keep_last`` kept
-    final.pt          the weights after the last epoch
+    metrics.jsonl     one JSON line per epoch (loss parts, lr per group, validation)  MetricsLog
+    tb/               TensorBoard scalars                                             TensorBoard
+    checkpoints/      epoch_NNNN.pt, the last ``keep_last`` kept                PeriodicCheckpoint
+    final.pt          the weights after the last epoch (or an early stop)
     best.pt           the checkpoint of the best validation so far (``keep_best``; ``val/ao``
-                      where the tracker ran, else ``val/iou``): selection on val, never on test
+                      where the tracker ran, else ``val/iou``): selection on val, never on
+                      test                                                         BestCheckpoint
 """
 
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
-import math
 import os
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -39,14 +41,31 @@ from torch import nn
 
 from tirdtrack.config.loader import dump_config
 from tirdtrack.config.schema import ExperimentConfig
-from tirdtrack.core.atomic import atomic_write_text
-from tirdtrack.core.boxes import torch_box_iou
 from tirdtrack.core.sequence import Sequence
 from tirdtrack.data.loader import build_loader
 from tirdtrack.data.pairs import PairDataset
 
-from .objective import Objective, gt_xyxy_clamped
+from .hooks import (
+    BestCheckpoint,
+    EarlyStop,
+    Hook,
+    MetricsLog,
+    PairValidation,
+    PeriodicCheckpoint,
+    TensorBoard,
+    TrackerValidation,
+)
+from .objective import Objective
 from .optim import build_optimizer, freeze_for_stage
+from .runtime import (
+    CHECKPOINT_DIR,
+    FINAL_NAME,
+    DistInfo,
+    amp_dtype,
+    resolve_device,
+    sum_across_ranks,
+    to_device,
+)
 from .schedule import build_scheduler
 
 __all__ = [
@@ -55,41 +74,24 @@ __all__ = [
     "Trainer",
     "latest_checkpoint",
     "make_run_dir",
+    "resolve_device",
     "write_resolved_config",
 ]
 
 log = logging.getLogger(__name__)
 
-CHECKPOINT_DIR = "checkpoints"
-BEST_NAME = "best.pt"
-
-
-@dataclass(frozen=True)
-class DistInfo:
-    """This process's place in a (possibly single-process) job."""
-
-    rank: int = 0
-    world_size: int = 1
-    local_rank: int = 0
-
-    @property
-    def is_main(self) -> bool:
-        return self.rank == 0
-
-    @property
-    def distributed(self) -> bool:
-        return self.world_size > 1
-
 
 @dataclass
 class TrainResult:
-    """What a finished (or stopped) run leaves behind (``model``: the trained, unwrapped net)."""
+    """What a finished (or stopped) run leaves behind (``model``: the trained, unwrapped net;
+    ``stopped_early``: an ``EarlyStop`` hook ended it before ``train.epochs``)."""
 
     run_dir: Path
     final_checkpoint: Path | None
     epochs_done: int
     history: list[dict[str, float]] = field(default_factory=list)
     model: nn.Module | None = None
+    stopped_early: bool = False
 
 
 def make_run_dir(root: str | Path, name: str) -> Path:
@@ -118,37 +120,9 @@ def latest_checkpoint(run_dir: str | Path) -> Path | None:
     return files[-1] if files else None
 
 
-def resolve_device(name: str, local_rank: int = 0) -> torch.device:
-    """``"auto"`` → this process's CUDA device if there is one, else the CPU."""
-    if name == "auto":
-        return (
-            torch.device(f"cuda:{local_rank}") if torch.cuda.is_available() else torch.device("cpu")
-        )
-    return torch.device(name)
-
-
-def amp_dtype(amp: str, device: torch.device) -> torch.dtype | None:
-    """The autocast dtype for ``train.amp`` on ``device``; ``None`` = full precision."""
-    if amp == "off":
-        return None
-    if amp == "auto":
-        if device.type != "cuda":
-            return None
-        return torch.bfloat16 if torch.cuda.is_bf16_supported() else torch.float16
-    return torch.bfloat16 if amp == "bf16" else torch.float16
-
-
 def _epoch_seed(seed: int, epoch: int, rank: int) -> int:
     # distinct, reproducible streams per (epoch, rank); kept below 2**63 for manual_seed
     return (seed * 1_000_003 + epoch * 10_007 + rank) % (2**63 - 1)
-
-
-def _to_device(batch: Any, device: torch.device) -> Any:
-    if isinstance(batch, torch.Tensor):
-        return batch.to(device, non_blocking=True)
-    if isinstance(batch, dict):
-        return {k: _to_device(v, device) for k, v in batch.items()}
-    return batch
 
 
 def _set_train_mode(model: nn.Module) -> None:
@@ -177,6 +151,8 @@ class Trainer:
         device: this process's device.
         dist_info: rank and world size; ``torch.distributed`` must be initialised when > 1.
         val_sequences: whole validation sequences for the tracker-level AO (``train.val_ao``).
+        hooks: what runs around the epochs (``tirdtrack.train.hooks``); ``None`` =
+            :meth:`default_hooks`, built from ``cfg.train``.
     """
 
     def __init__(
@@ -189,6 +165,7 @@ class Trainer:
         device: torch.device,
         dist_info: DistInfo | None = None,
         val_sequences: list[Sequence] | None = None,
+        hooks: list[Hook] | None = None,
     ) -> None:
         self.cfg = cfg
         self.val_sequences = list(val_sequences or [])
@@ -249,7 +226,40 @@ class Trainer:
         self.epoch = 0
         self.iteration = 0
         self.history: list[dict[str, float]] = []
-        self._writer: Any = None
+        self.stop_epoch = self.tcfg.epochs
+        self.stop_requested = False
+        self.hooks: list[Hook] = []
+        self.register(*(self.default_hooks() if hooks is None else hooks))
+
+    # -- hooks -----------------------------------------------------------------------------------
+    def default_hooks(self) -> list[Hook]:
+        """The hooks ``cfg.train`` asks for, in the order they must run after an epoch:
+        validations (pairs, tracker) add scores → ``best.pt`` → logs → early stop → checkpoint."""
+        t = self.tcfg
+        hooks: list[Hook] = []
+        if self.val_set is not None:
+            hooks.append(PairValidation(self.val_set, t.val_every))
+        if t.val_ao and self.val_sequences:
+            hooks.append(TrackerValidation(self.val_sequences, t.val_ao_sequences, t.val_every))
+        if t.keep_best:
+            hooks.append(BestCheckpoint())
+        if t.tensorboard:
+            hooks.append(TensorBoard(t.log_every))
+        hooks.append(MetricsLog())
+        if t.early_stop_patience > 0:
+            hooks.append(EarlyStop(t.early_stop_patience, t.early_stop_min_delta))
+        hooks.append(PeriodicCheckpoint(t.checkpoint_every, t.keep_last))
+        return hooks
+
+    def register(self, *hooks: Hook) -> None:
+        """Append ``hooks`` (called after those already registered) and give them this trainer."""
+        for hook in hooks:
+            hook.trainer = self
+            self.hooks.append(hook)
+
+    def _call(self, event: str, *args: Any) -> None:
+        for hook in self.hooks:
+            getattr(hook, event)(*args)
 
     # -- state -----------------------------------------------------------------------------------
     def state(self) -> dict[str, Any]:
@@ -273,7 +283,10 @@ class Trainer:
         return path
 
     def resume(self, path: str | Path) -> None:
-        """Restore weights and training state from one of this trainer's checkpoints."""
+        """Restore weights and training state from one of this trainer's checkpoints.
+
+        (``MetricsLog`` rewrites ``metrics.jsonl`` to the restored history when ``fit`` starts.)
+        """
         from tirdtrack.models.checkpoint import read_checkpoint
 
         ckpt = read_checkpoint(path)
@@ -297,22 +310,19 @@ class Trainer:
         self.epoch = int(extra["epoch"])
         self.iteration = int(extra["iteration"])
         self.history = list(extra.get("history") or [])
-        if self.dist.is_main:
-            # Rows the interrupted run logged after this checkpoint would be logged again:
-            # metrics.jsonl is rewritten to the checkpoint's history, one row per epoch.
-            text = "".join(json.dumps(row, sort_keys=True) + "\n" for row in self.history)
-            atomic_write_text(self.run_dir / "metrics.jsonl", text)
         log.info("resumed from %s at epoch %d, iteration %d", path, self.epoch, self.iteration)
 
-    # -- one step / one epoch --------------------------------------------------------------------
-    def _autocast(self) -> contextlib.AbstractContextManager[Any]:
+    # -- what the hooks use ----------------------------------------------------------------------
+    def autocast(self) -> contextlib.AbstractContextManager[Any]:
+        """``train.amp``'s autocast on this device (a no-op in full precision)."""
         if self.amp is None:
             return contextlib.nullcontext()
         return torch.autocast(device_type=self.device.type, dtype=self.amp)
 
-    def _forward(
+    def forward(
         self, batch: dict[str, Any], net: nn.Module | None = None
     ) -> dict[str, torch.Tensor]:
+        """The network's output dict on a (device) batch; ``net`` defaults to the DDP wrapper."""
         net = self.net if net is None else net
         if "search_present" in batch:  # a model with optional modalities (modality dropout)
             return net(
@@ -325,11 +335,36 @@ class Trainer:
             )
         return net(batch["template"], batch["search"], batch["template_mask"], batch["search_mask"])
 
+    def loader(self, dataset: PairDataset, drop_last: bool) -> Iterable[Any]:
+        """This process's share of ``dataset`` in batches of ``train.batch_size``."""
+        return build_loader(  # type: ignore[no-any-return]
+            dataset,
+            self.tcfg.batch_size,
+            self.cfg.data.num_workers,
+            self.dist.rank,
+            self.dist.world_size,
+            drop_last=drop_last,
+            pin_memory=self.device.type == "cuda",
+        )
+
+    def progress(self, loader: Iterable[Any], desc: str) -> Iterable[Any]:
+        """``loader`` behind a tqdm bar on rank 0 when ``train.progress`` (else as is)."""
+        if not (self.dist.is_main and self.tcfg.progress):
+            return loader
+        from tqdm import tqdm
+
+        return tqdm(loader, desc=desc, leave=False, dynamic_ncols=True, file=sys.stderr)
+
+    def lrs(self) -> dict[str, float]:
+        """Current learning rate of every parameter group, keyed ``lr/<group name>``."""
+        return {f"lr/{g['name']}": float(g["lr"]) for g in self.optimizer.param_groups}
+
+    # -- one step / one epoch --------------------------------------------------------------------
     def step(self, batch: dict[str, Any]) -> dict[str, float]:
         """One optimisation step on one batch; returns the loss parts as floats."""
-        batch = _to_device(batch, self.device)
-        with self._autocast():
-            outputs = self._forward(batch)
+        batch = to_device(batch, self.device)
+        with self.autocast():
+            outputs = self.forward(batch)
         loss, parts = self.objective(outputs, batch)
         if not torch.isfinite(loss):
             raise FloatingPointError(
@@ -353,227 +388,69 @@ class Trainer:
         self.iteration += 1
         return {k: float(v) for k, v in parts.items()}
 
-    def _loader(self, dataset: PairDataset, drop_last: bool) -> Any:
-        return build_loader(
-            dataset,
-            self.tcfg.batch_size,
-            self.cfg.data.num_workers,
-            self.dist.rank,
-            self.dist.world_size,
-            drop_last=drop_last,
-            pin_memory=self.device.type == "cuda",
-        )
-
-    def _mean_across_ranks(self, sums: dict[str, float], count: float) -> dict[str, float]:
-        keys = sorted(sums)
-        t = torch.tensor([*(sums[k] for k in keys), count], dtype=torch.float64)
-        if self.dist.distributed:
-            t = t.to(self.device)
-            dist.all_reduce(t)
-            t = t.cpu()
-        total = max(float(t[-1]), 1.0)
-        return {k: float(v) / total for k, v in zip(keys, t[:-1].tolist(), strict=True)}
-
     def train_epoch(self) -> dict[str, float]:
         """Run epoch ``self.epoch + 1``; returns the mean loss parts (over all processes)."""
-        epoch = self.epoch
-        self.train_set.set_epoch(epoch)
-        torch.manual_seed(_epoch_seed(self.tcfg.seed, epoch, self.dist.rank))
+        self.train_set.set_epoch(self.epoch)
+        torch.manual_seed(_epoch_seed(self.tcfg.seed, self.epoch, self.dist.rank))
         _set_train_mode(self.model)
-        loader = self._loader(self.train_set, drop_last=True)
+        loader = self.loader(self.train_set, drop_last=True)
+        bar = self.progress(loader, f"epoch {self.epoch + 1}/{self.tcfg.epochs}")
         sums: dict[str, float] = {}
         n = 0
-        bar = self._progress(loader, f"epoch {epoch + 1}/{self.tcfg.epochs}")
         start = time.perf_counter()
         for batch in bar:
             parts = self.step(batch)
             for k, v in parts.items():
                 sums[k] = sums.get(k, 0.0) + v
             n += 1
-            if self.dist.is_main and self.iteration % max(self.tcfg.log_every, 1) == 0:
-                self._scalars({f"loss/{k}": v for k, v in parts.items()}, self.iteration)
-                self._scalars(self.lrs(), self.iteration)
+            self._call("after_step", parts)
             if hasattr(bar, "set_postfix"):
                 bar.set_postfix(loss=f"{parts['total']:.4f}")
         elapsed = time.perf_counter() - start
-        means = self._mean_across_ranks(sums, n)
-        out = {f"train/{k}": v for k, v in means.items()}
+        keys = sorted(sums)
+        *totals, count = sum_across_ranks([*(sums[k] for k in keys), n], self.dist, self.device)
+        out = {f"train/{k}": v / max(count, 1.0) for k, v in zip(keys, totals, strict=True)}
         out["train/samples_per_s"] = n * self.tcfg.batch_size * self.dist.world_size / elapsed
         return out
 
-    def lrs(self) -> dict[str, float]:
-        """Current learning rate of every parameter group, keyed ``lr/<group name>``."""
-        return {f"lr/{g['name']}": float(g["lr"]) for g in self.optimizer.param_groups}
-
-    @torch.no_grad()
-    def validate(self) -> dict[str, float]:
-        """Mean IoU of predicted search-crop boxes on the validation pairs (and score accuracy).
-
-        Until the tracking issue lands this is the validation score: the IoU, in the search crop,
-        between the predicted and the true box over positive samples.
-        """
-        if self.val_set is None:
-            return {}
-        self.model.eval()
-        self.val_set.set_epoch(0)
-        loader = self._loader(self.val_set, drop_last=False)
-        iou_sum, n_pos, acc_sum, n_all = 0.0, 0.0, 0.0, 0.0
-        for batch in self._progress(loader, "validate"):
-            batch = _to_device(batch, self.device)
-            with self._autocast():
-                # the unwrapped model: DDP's forward would sync buffers across ranks, and the
-                # validation shards may differ by one batch
-                out = self._forward(batch, self.model)
-            pos = batch["label"] > 0.5
-            if pos.any():
-                gt = gt_xyxy_clamped(batch["search_box"].float())
-                iou = torch_box_iou(out["boxes_xyxy"].float()[pos], gt[pos])
-                iou_sum += float(iou.sum())
-                n_pos += float(pos.sum())
-            if "score_logits" in out:
-                pred = out["score_logits"].reshape(-1) > 0
-                acc_sum += float((pred == pos).float().sum())
-                n_all += float(pos.numel())
-        t = torch.tensor([iou_sum, n_pos, acc_sum, n_all], dtype=torch.float64)
-        if self.dist.distributed:
-            t = t.to(self.device)
-            dist.all_reduce(t)
-            t = t.cpu()
-        iou_sum, n_pos, acc_sum, n_all = t.tolist()
-        res = {"val/iou": iou_sum / n_pos if n_pos else math.nan}
-        if n_all:
-            res["val/score_acc"] = acc_sum / n_all
-        return res
-
-    @torch.no_grad()
-    def validate_ao(self) -> dict[str, float]:
-        """GOT-10k AO and SR@0.5 of the real tracker on the validation sequences.
-
-        Each process tracks its share of the sequences (``rank::world``); the IoUs are pooled
-        over all frames of all sequences, as GOT-10k does.
-        """
-        from tirdtrack.eval.metrics import SequenceRun, ao_ious
-        from tirdtrack.track.net_tracker import NetTracker
-        from tirdtrack.track.runner import track_sequence
-
-        seqs = self.val_sequences
-        if self.tcfg.val_ao_sequences > 0:
-            seqs = seqs[: self.tcfg.val_ao_sequences]
-        if not seqs:
-            return {}
-        # the experiment's track section, resolved as every other entry point does
-        tracker = NetTracker(self.model, self.cfg.model.encoding, self.device, self.cfg.track)
-        total, count, hits = 0.0, 0.0, 0.0
-        for seq in seqs[self.dist.rank :: self.dist.world_size]:
-            res = track_sequence(tracker, seq)
-            run = SequenceRun.of(seq, res)
-            ious = ao_ious(run)
-            total += float(ious.sum())
-            count += float(len(ious))
-            hits += float((ious > 0.5).sum())
-        t = torch.tensor([total, count, hits], dtype=torch.float64)
-        if self.dist.distributed:
-            t = t.to(self.device)
-            dist.all_reduce(t)
-            t = t.cpu()
-        total, count, hits = t.tolist()
-        if not count:
-            return {}
-        return {"val/ao": total / count, "val/sr50": hits / count}
-
     # -- the loop --------------------------------------------------------------------------------
     def fit(self, until_epoch: int | None = None) -> TrainResult:
-        """Train from ``self.epoch`` to ``train.epochs`` (or stop after ``until_epoch``)."""
-        stop = self.tcfg.epochs if until_epoch is None else min(until_epoch, self.tcfg.epochs)
-        ckpt_dir = self.run_dir / CHECKPOINT_DIR
+        """Train from ``self.epoch`` to ``train.epochs``, or stop after ``until_epoch`` (the
+        schedule still spans ``train.epochs``), or when a hook sets ``stop_requested``."""
+        self.stop_epoch = (
+            self.tcfg.epochs if until_epoch is None else min(until_epoch, self.tcfg.epochs)
+        )
+        self.stop_requested = False
         final: Path | None = None
         try:
-            while self.epoch < stop:
+            self._call("before_train")
+            while self.epoch < self.stop_epoch and not self.stop_requested:
+                self._call("before_epoch")
                 row = self.train_epoch()
                 self.epoch += 1
                 row["epoch"] = float(self.epoch)
                 row.update(self.lrs())
-                every = self.tcfg.val_every
-                if self.val_set is not None and (
-                    (every > 0 and self.epoch % every == 0) or self.epoch == self.tcfg.epochs
-                ):
-                    try:
-                        row.update(self.validate())
-                        if self.tcfg.val_ao:
-                            row.update(self.validate_ao())
-                    except BaseException:
-                        # a failing (or interrupted) validation must not cost the epoch just
-                        # trained: keep it, so --resume goes on from here (without its scores)
-                        self.save(ckpt_dir / f"epoch_{self.epoch:04d}.pt")
-                        raise
-                best = self._is_best(row)
-                self.history.append(row)
-                if best:
-                    self.save(self.run_dir / BEST_NAME)
-                self._log_epoch(row)
-                every = self.tcfg.checkpoint_every
-                if (every > 0 and self.epoch % every == 0) or self.epoch == stop:
-                    self.save(ckpt_dir / f"epoch_{self.epoch:04d}.pt")
-                    self._prune(ckpt_dir)
-                if self.dist.distributed:
-                    dist.barrier()
-            if self.epoch == self.tcfg.epochs:
-                final = self.save(self.run_dir / "final.pt")
-                if self.dist.distributed:
-                    dist.barrier()  # every rank returns only once the file exists
+                self.history.append(row)  # the hooks fill it in (validation) and read it
+                try:
+                    self._call("after_epoch", row)
+                except BaseException:
+                    # a failing (or interrupted) validation must not cost the epoch just
+                    # trained: the checkpoint hook keeps it, so --resume goes on from here
+                    self._call("on_epoch_error")
+                    raise
+                self._barrier()
+            if self.epoch == self.tcfg.epochs or self.stop_requested:
+                final = self.save(self.run_dir / FINAL_NAME)
+                self._barrier()  # every rank returns only once the file exists
         finally:
-            if self._writer is not None:
-                self._writer.close()
-                self._writer = None
-        return TrainResult(self.run_dir, final, self.epoch, self.history, self.model)
+            self._call("after_train")
+        return TrainResult(
+            self.run_dir, final, self.epoch, self.history, self.model, self.stop_requested
+        )
 
-    # -- logging ---------------------------------------------------------------------------------
-    def _progress(self, loader: Any, desc: str) -> Iterator[Any] | Any:
-        if not (self.dist.is_main and self.tcfg.progress):
-            return loader
-        from tqdm import tqdm
-
-        return tqdm(loader, desc=desc, leave=False, dynamic_ncols=True, file=sys.stderr)
-
-    def _scalars(self, values: dict[str, float], step: int) -> None:
-        if not self.dist.is_main or not self.tcfg.tensorboard:
-            return
-        if self._writer is None:
-            from torch.utils.tensorboard import SummaryWriter
-
-            self._writer = SummaryWriter(str(self.run_dir / "tb"))
-        for k, v in values.items():
-            if math.isfinite(v):
-                self._writer.add_scalar(k, v, step)
-
-    def _log_epoch(self, row: dict[str, float]) -> None:
-        if not self.dist.is_main:
-            return
-        self._scalars({k: v for k, v in row.items() if k != "epoch"}, self.epoch)
-        with open(self.run_dir / "metrics.jsonl", "a", encoding="utf-8") as f:
-            f.write(json.dumps(row, sort_keys=True) + "\n")
-        shown = ", ".join(f"{k} {v:.4g}" for k, v in sorted(row.items()) if k != "epoch")
-        log.info("epoch %d/%d: %s", self.epoch, self.tcfg.epochs, shown)
-
-    def _is_best(self, row: dict[str, float]) -> bool:
-        """Whether ``row`` (not yet in the history) beats every earlier validation."""
-        if not self.tcfg.keep_best:
-            return False
-        key = next((k for k in ("val/ao", "val/iou") if k in row), None)
-        if key is None or not math.isfinite(row[key]):
-            return False
-        earlier = [r[key] for r in self.history if key in r and math.isfinite(r[key])]
-        if earlier and row[key] <= max(earlier):
-            return False
-        log.info("epoch %d: best %s so far (%.4f) → %s", self.epoch, key, row[key], BEST_NAME)
-        return True
-
-    def _prune(self, ckpt_dir: Path) -> None:
-        if not self.dist.is_main:
-            return
-        files = sorted(ckpt_dir.glob("epoch_*.pt"))
-        for old in files[: max(len(files) - self.tcfg.keep_last, 0)]:
-            old.unlink(missing_ok=True)
+    def _barrier(self) -> None:
+        if self.dist.distributed:
+            dist.barrier()
 
 
 def write_resolved_config(run_dir: Path, cfg: ExperimentConfig) -> Path:
