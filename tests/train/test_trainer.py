@@ -286,7 +286,13 @@ def test_a_failing_validation_keeps_the_epoch_and_resume_finishes(  # type: igno
     kept = latest_checkpoint(run)
     assert kept is not None and kept.name == "epoch_0002.pt"  # checkpoint_every=0 saved none
     assert not (run / "final.pt").exists()
+    # the kept epoch's training row is in its history, with the pair score but no tracker score
+    hist = read_checkpoint(kept)["extra"]["history"]
+    assert [r["epoch"] for r in hist] == [1.0, 2.0]
+    assert "val/iou" in hist[-1] and "val/ao" not in hist[-1]
     monkeypatch.setattr(TrackerValidation, "evaluate", lambda self: {"val/ao": 0.5})
     res = train(None, resume=run, base_dir=tmp_path, sim_generator=sim_generator)
     assert res.epochs_done == 2 and res.final_checkpoint is not None
     torch.testing.assert_close(_params(res.final_checkpoint), _params(kept))
+    rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
+    assert [r["epoch"] for r in rows] == [1.0, 2.0]
