@@ -1,5 +1,5 @@
 # Phase 1, continued (issue 15): the shipped phase-1 STARK-T (stark_t_nano, 3 x 4096 pairs) trained
-# on for 12 x 4096 more pairs, now with simulator v2 (outdoor scenes, articulated people, AGC
+# on for 8 x 4096 more pairs, now with simulator v2 (outdoor scenes, articulated people, AGC
 # camera; issue 16), mixed 1:1 with real thermal HIT-UAV people:
 #   tirdtrack train configs/train/stark_t_nano_long.yaml --init ckpt:runs/stark_t_nano-001/final.pt
 # The run reported in docs/results.md also read the simulator-v1 train cache of the earlier runs
@@ -15,7 +15,7 @@ data:
   augment: {tir_agc_prob: 0.5}
   num_workers: 0
 train:
-  epochs: 12
+  epochs: 8
   samples_per_epoch: 4096
   lr: 5.0e-4
   backbone_lr_mult: 0.2

@@ -1,5 +1,5 @@
 # Phase 2, continued (issue 15): the shipped TIR-D (tird_nano, 6 x 2048 pairs) trained on for
-# 9 x 3072 more pairs with simulator v2, real thermal HIT-UAV people (no depth) at the
+# 7 x 3072 more pairs with simulator v2, real thermal HIT-UAV people (no depth) at the
 # same weight as all simulated data, and depth dropout 0.3:
 #   tirdtrack train configs/train/tird_nano_long.yaml --init ckpt:runs/tird_nano-001/final.pt
 # The run reported in docs/results.md also read the simulator-v1 train cache of the earlier runs
@@ -17,7 +17,7 @@ data:
   augment: {tir_agc_prob: 0.5, modality_dropout: {depth: 0.3}}
   num_workers: 0
 train:
-  epochs: 9
+  epochs: 7
   samples_per_epoch: 3072
   lr: 5.0e-4
   backbone_lr_mult: 0.2
