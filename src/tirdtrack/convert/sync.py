@@ -26,7 +26,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
 
 from tirdtrack.io.pointcloud import PointCloud
 
@@ -72,6 +71,8 @@ class Trajectory:
     ) -> Trajectory:
         """Uniform motion from the identity at ``t0_ns``: linear velocity ``v_mps`` and angular
         velocity ``omega_radps`` (both ``(3,)``, world frame)."""
+        from scipy.spatial.transform import Rotation  # lazy: scipy costs ~0.6 s CPU to import
+
         ts = np.linspace(t0_ns, t1_ns, n).astype(np.int64)
         dt = (ts - t0_ns) * 1e-9
         R = Rotation.from_rotvec(dt[:, None] * np.asarray(omega_radps, float)[None]).as_matrix()
@@ -79,6 +80,8 @@ class Trajectory:
 
     def pose_at(self, t_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Interpolated ``R`` ``(N, 3, 3)`` and ``t`` ``(N, 3)`` at times ``t_ns`` ``(N,)``."""
+        from scipy.spatial.transform import Rotation, Slerp
+
         q = np.clip(np.asarray(t_ns, dtype=np.int64), self.t_ns[0], self.t_ns[-1])
         qf = (q - self.t_ns[0]).astype(np.float64)
         kf = (self.t_ns - self.t_ns[0]).astype(np.float64)
@@ -142,6 +145,8 @@ def read_trajectory(path: str | Path, clock_offset_ns: int = 0) -> Trajectory:
     if np.any(np.diff(ts) <= 0):
         k = int(np.flatnonzero(np.diff(ts) <= 0)[0])
         raise ValueError(f"{path}: stamps not strictly increasing at pose {k + 1}")
+    from scipy.spatial.transform import Rotation
+
     R = Rotation.from_quat(np.asarray(quat)).as_matrix()
     return Trajectory(ts, R, np.asarray(pos, dtype=np.float64))
 
