@@ -73,3 +73,42 @@ def test_write_refuses_float_and_bad_shapes(tmp_path: Path) -> None:
         write_image(tmp_path / "f.png", np.zeros((2, 2), dtype=np.float32))
     with pytest.raises(ValueError, match="expected"):
         write_image(tmp_path / "f.png", np.zeros((2, 2, 2), dtype=np.uint8))
+
+
+def _png_row_filters(data: bytes, height: int, row_bytes: int) -> list[int]:
+    """Filter-type byte of every row of a non-interlaced PNG (IDAT chunks inflated)."""
+    import zlib
+
+    i, idat = 8, b""
+    while i < len(data):
+        n = int.from_bytes(data[i : i + 4], "big")
+        if data[i + 4 : i + 8] == b"IDAT":
+            idat += data[i + 8 : i + 8 + n]
+        i += 12 + n
+    raw = zlib.decompress(idat)
+    assert len(raw) == height * (1 + row_bytes)
+    return [raw[r * (1 + row_bytes)] for r in range(height)]
+
+
+@pytest.mark.parametrize(
+    ("dtype", "channels", "level"),
+    [(np.uint16, 1, 1), (np.uint8, 1, 6), (np.uint8, 3, 1), (np.uint16, 1, 0)],
+)
+def test_png_rows_are_sub_filtered_and_round_trip(
+    tmp_path: Path, dtype: type, channels: int, level: int
+) -> None:
+    rng = np.random.default_rng(3)
+    y, x = np.mgrid[0:24, 0:20]
+    # A warm gradient with sensor noise: libpng's adaptive choice picks Paeth/Up on most rows.
+    img = 40 * y + 25 * x + rng.integers(0, 60, (24, 20)) + (30000 if dtype == np.uint16 else 0)
+    if channels == 3:
+        img = np.stack([img, img[::-1], img[:, ::-1]], axis=-1)
+    img = (img % (np.iinfo(dtype).max + 1)).astype(dtype)
+    path = write_image(tmp_path / "f.png", img, png_compression=level)
+    np.testing.assert_array_equal(read_image(path), img)
+    assert cv2.imread(str(path), cv2.IMREAD_UNCHANGED).dtype == dtype  # plain PNG for any reader
+    filters = _png_row_filters(path.read_bytes(), 24, 20 * channels * np.dtype(dtype).itemsize)
+    if level == 0 or not hasattr(cv2, "IMWRITE_PNG_FILTER"):
+        assert set(filters) <= {0, 1, 2, 3, 4}
+    else:
+        assert filters == [1] * 24  # Sub on every row (libpng's adaptive choice mixes types)
