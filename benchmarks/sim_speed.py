@@ -5,14 +5,23 @@ VLP-16 sectors, sync and LiDAR → depth projection) on scenarios with two peopl
 Writing PNGs is not included (that is io's cost, see benchmarks/io_speed.py). Prints a Markdown
 table; CPU time is reported next to wall time because the machine may be shared.
 
-Usage: ``OMP_NUM_THREADS=1 .venv/bin/python benchmarks/sim_speed.py [--frames 200]``
+``--whole`` instead times the whole command as a user runs it (``tirdtrack simulate --scenario S
+--seed N --frames F --out DIR`` in a fresh process: start-up, imports, rendering and PNG writing
+included), reporting the child's CPU time (user + sys) next to its wall time.
+
+Usage: ``OMP_NUM_THREADS=1 .venv/bin/python benchmarks/sim_speed.py [--frames 200] [--whole]``
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -27,12 +36,42 @@ def _rate(fn, n: int) -> tuple[float, float]:
     return n / (time.perf_counter() - w), n / (time.process_time() - c)
 
 
+def whole_command(n: int) -> None:
+    """The CLI in a fresh process per sequence, one thread: CPU s and frames/s of CPU time."""
+    env = dict(os.environ, OMP_NUM_THREADS="1", TORCH_NUM_THREADS="1")
+    print(
+        f"Whole command, {n} frames, one thread, load average {os.getloadavg()[0]:.2f} "
+        f"({os.cpu_count()} cores visible)\n"
+    )
+    print("| sequence | people | wall s | CPU s (user + sys) | frames/s CPU | frames/s wall |")
+    print("|---|---|---|---|---|---|")
+    for name, seed in (("crossing", 1), ("walk", 1), ("side_by_side", 0)):
+        with tempfile.TemporaryDirectory() as tmp:
+            cmd = [sys.executable, "-m", "tirdtrack.cli.main", "simulate", "--scenario", name]
+            cmd += ["--seed", str(seed), "--frames", str(n), "--out", str(Path(tmp) / "seq")]
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            w = time.perf_counter()
+            subprocess.run(cmd, env=env, check=True, capture_output=True)
+            wall = time.perf_counter() - w
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+        people = len(build_scenario(name, seed, n / 25).scene.people)
+        print(
+            f"| {name} seed {seed} | {people} | {wall:.1f} | {cpu:.2f} | {n / cpu:.1f} "
+            f"| {n / wall:.1f} |"
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=200)
+    ap.add_argument("--whole", action="store_true", help="time the whole simulate command")
     args = ap.parse_args()
     cv2.setNumThreads(1)
     n = args.frames
+    if args.whole:
+        whole_command(n)
+        return
     print(
         f"CPU: {os.cpu_count()} cores visible, OpenCV threads 1, "
         f"load average {os.getloadavg()[0]:.2f}\n"
