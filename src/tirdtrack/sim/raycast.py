@@ -270,7 +270,6 @@ class Capsule:
         sel = disc >= 0
         if not sel.any():
             return out
-        sel = np.nonzero(sel)  # indices once, not a boolean scan for each of 12 arrays
 
         def take(v):
             return v[sel] if np.ndim(v) else v
@@ -323,7 +322,6 @@ class Ellipsoid:
         out = np.full(np.shape(disc), np.inf, dtype=np.float32)
         sel = disc >= 0
         if sel.any():
-            sel = np.nonzero(sel)
             t = (-qb[sel] - np.sqrt(disc[sel])) / qa[sel]
             out[sel] = np.where(t > _EPS, t, np.inf)
         return out
