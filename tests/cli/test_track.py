@@ -109,17 +109,31 @@ def test_track_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[s
 def test_track_options_are_typed_values() -> None:
     from tirdtrack.cli.main import build_parser
 
-    opts = ["update_interval=25", "lost_threshold=1e-3", "threshold=otsu", "window=false"]
+    opts = [
+        "update_interval=25",
+        "lost_threshold=1e-3",
+        "widen_factor=1.25",
+        "threshold=otsu",
+        "window=false",
+    ]
     argv = ["track", "--tracker", "hotblob", "--dataset", "d", "--out", "o"]
     args = build_parser().parse_args([*argv, *[a for kv in opts for a in ("--opt", kv)]])
     got = dict(args.opt)
     assert got == {
         "update_interval": 25,
         "lost_threshold": 0.001,
+        "widen_factor": 1.25,
         "threshold": "otsu",
         "window": False,
     }
-    assert type(got["update_interval"]) is int and type(got["lost_threshold"]) is float
+    # exact types: 25.0 == 25 and 1 == True, so equality alone cannot tell them apart
+    assert {k: type(v) for k, v in got.items()} == {
+        "update_interval": int,
+        "lost_threshold": float,
+        "widen_factor": float,
+        "threshold": str,
+        "window": bool,
+    }
     with pytest.raises(SystemExit):
         build_parser().parse_args([*argv, "--opt", "no_value"])
 

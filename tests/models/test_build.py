@@ -62,7 +62,14 @@ def test_invalid_configs_fail_early(change: dict, message: str) -> None:
         ("tird_fast", ()),
         ("rgbd_fast", ("model.input_layer=replicate",)),
         ("stark_st50", ()),
-        ("tird_fast", ("model.encoding.depth_valid_channel=true", "model.head.merge=gate")),
+        (
+            "tird_fast",
+            (
+                "model.encoding.depth_valid_channel=true",
+                "model.head.merge=gate",
+                "model.adapter_hidden=8",
+            ),
+        ),
     ],
 )
 def test_build_model_maps_every_config_field(name: str, extra: tuple[str, ...]) -> None:
@@ -94,5 +101,11 @@ def test_build_model_maps_every_config_field(name: str, extra: tuple[str, ...]) 
             3 if m == "rgb" else 2 if m == "depth" and cfg.encoding.depth_valid_channel else 1
         )
         assert net.in_channels[m] == channels
+        if isinstance(stream.adapter, AdaptationLayer):
+            # the layer itself takes the encoded channels, to the configured hidden width
+            conv = stream.adapter.conv1
+            assert (conv.in_channels, conv.out_channels) == (channels, cfg.adapter_hidden)
+    # one stream per modality, none extra
+    assert sorted(net.streams) == sorted(cfg.modalities)
     if isinstance(net.box_head, CornerHead):
         assert net.box_head.offset == cfg.head.corner_offset and net.box_head.stride == cfg.stride
