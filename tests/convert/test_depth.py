@@ -10,6 +10,7 @@ from tirdtrack.convert.completion import beam_gap_px, complete_depth, complete_d
 from tirdtrack.convert.depth import DepthOptions, cloud_to_depth
 from tirdtrack.convert.projection import points_to_depth
 from tirdtrack.core.camera import PinholeCamera
+from tirdtrack.core.depth import MAX_STORABLE_RANGE_M
 from tirdtrack.core.transforms import RigidTransform
 
 # LiDAR x-forward/y-left/z-up → camera x-right/y-down/z-forward.
@@ -86,8 +87,10 @@ def test_simulator_depth_is_the_pipelines() -> None:
 
     sim = Simulator(build_scenario("walk", 3, 0.2), seed=3)
     L = sim.rig.lidar
+    # the VLP-16 reaches 100 m; the depth image keeps what uint16 mm stores (65 m)
+    assert L.max_range_m == 100.0
     assert sim.depth_options == DepthOptions(
-        "sparse", L.min_range_m, L.max_range_m, sim.rig.parallax_filter
+        "sparse", L.min_range_m, MAX_STORABLE_RANGE_M, sim.rig.parallax_filter
     )
     f = sim.frame(1)
     want = cloud_to_depth(f.lidar_xyz, sim.camera, sim.T_cam_lidar, sim.depth_options).depth_m

@@ -224,3 +224,20 @@ def test_silhouette_edges_are_cooler_than_the_centre() -> None:
             diffs.append(f.temp_c[r, middle] - f.temp_c[r, outer])
         # Same cloth temperature; the grazing view at the rim emits less.
         assert float(np.mean(diffs)) > 0.3
+
+
+def test_far_outdoor_returns_stay_storable() -> None:
+    """Crossing seed 7 (outdoors) has LiDAR returns up to ~69 m: the depth image drops those
+    beyond the dataset's 65 m instead of handing the writer values uint16 mm cannot hold (they
+    wrapped to phantom near depths until SIM_VERSION 3), and the raw cloud keeps them."""
+    from tirdtrack.core.depth import MAX_STORABLE_RANGE_M, depth_to_raw
+    from tirdtrack.sim.scenarios import build_scenario
+    from tirdtrack.sim.simulator import Rig, Simulator
+
+    sim = Simulator(build_scenario("crossing", 7, 4 / 25), Rig(), 7, None, agc=False)
+    far_raw = 0
+    for f in sim.frames(4):
+        assert float(f.depth_m.max()) <= MAX_STORABLE_RANGE_M
+        depth_to_raw(f.depth_m)  # storable: no exception
+        far_raw += int((np.linalg.norm(f.lidar_xyz[:, :3], axis=1) > 66.0).sum())
+    assert far_raw > 0  # the scene really has returns the image leaves out

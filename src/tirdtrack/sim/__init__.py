@@ -19,5 +19,7 @@ Nothing is imported here, so ``import tirdtrack.sim`` stays free.
 #: Version of what the simulator renders. Bumped whenever the same scenario and seed give other
 #: images (new scenes, people, camera model), so that cached suites of one version are never
 #: mixed with another's (``tirdtrack.data.sources`` keeps them apart; ``meta.json`` records it).
-#: 1: indoor rooms only; 2: outdoor scenes, elevated views, groups, per-sequence camera.
-SIM_VERSION = 2
+#: 1: indoor rooms only; 2: outdoor scenes, elevated views, groups, per-sequence camera;
+#: 3: as 2, but LiDAR returns beyond the dataset's 65 m (uint16 mm) are left out of the depth
+#: image (version 2 wrote returns beyond 65.5 m wrapped around, as phantom near depths).
+SIM_VERSION = 3

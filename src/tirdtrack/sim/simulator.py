@@ -31,6 +31,7 @@ import numpy as np
 from tirdtrack.convert.depth import DepthOptions, cloud_to_depth
 from tirdtrack.convert.sync import SyncedPoints, sync_points
 from tirdtrack.core.camera import PinholeCamera
+from tirdtrack.core.depth import MAX_STORABLE_RANGE_M
 from tirdtrack.core.transforms import RigidTransform, rot_x, rot_z
 from tirdtrack.io.pointcloud import PointCloud
 
@@ -218,10 +219,13 @@ class Simulator:
         self.T_base_lidar = self.rig.T_base_lidar()
         self.T_cam_lidar = self.rig.T_cam_lidar()
         #: The dataset's depth maps: sparse, within the LiDAR's range (``convert.depth``).
+        # The depth image keeps what a dataset can store (uint16 mm, 65 m), as `tirdtrack convert`
+        # does with a recorded log; the raw cloud (`lidar_xyz`) keeps the VLP-16's full 100 m.
+        # (Until SIM_VERSION 3 returns beyond 65.5 m wrapped around in the written uint16 image.)
         self.depth_options = DepthOptions(
             mode="sparse",
             min_range_m=self.rig.lidar.min_range_m,
-            max_range_m=self.rig.lidar.max_range_m,
+            max_range_m=min(self.rig.lidar.max_range_m, MAX_STORABLE_RANGE_M),
             parallax_filter=self.rig.parallax_filter,
         )
         H, W = self.camera.height, self.camera.width
