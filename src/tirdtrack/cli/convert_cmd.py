@@ -10,8 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from tirdtrack.core.depth import MAX_STORABLE_RANGE_M
-from tirdtrack.core.lidar import VLP16
+from .options import add_lidar_range_options
 
 
 def _box(text: str) -> tuple[float, float, float, float]:
@@ -63,19 +62,7 @@ def add_parser(
         metavar="FILE",
         help="LiDAR poses 't_ns x y z qx qy qz qw' per line (LiDAR clock) to deskew each sweep",
     )
-    p.add_argument("--no-parallax-filter", action="store_true", help="keep occluded points")
-    p.add_argument(
-        "--min-range",
-        type=float,
-        default=VLP16.min_range_m,
-        help=f"LiDAR min range, m (default {VLP16.min_range_m})",
-    )
-    p.add_argument(
-        "--max-range",
-        type=float,
-        default=MAX_STORABLE_RANGE_M,
-        help=f"LiDAR max range, m (<= {MAX_STORABLE_RANGE_M:g})",
-    )
+    add_lidar_range_options(p)
     return p
 
 

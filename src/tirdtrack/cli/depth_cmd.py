@@ -12,6 +12,8 @@ from pathlib import Path
 from tirdtrack.core.depth import MAX_STORABLE_RANGE_M
 from tirdtrack.core.lidar import VLP16
 
+from .options import add_lidar_range_options
+
 
 def add_parser(
     subparsers: argparse._SubParsersAction, name: str, help_text: str
@@ -51,19 +53,7 @@ def add_parser(
         metavar=("MIN_M", "MAX_M"),
         help="metric range of the preview colormap (default 0 20)",
     )
-    p.add_argument("--no-parallax-filter", action="store_true", help="keep occluded points")
-    p.add_argument(
-        "--min-range",
-        type=float,
-        default=VLP16.min_range_m,
-        help=f"LiDAR min range, m (default {VLP16.min_range_m})",
-    )
-    p.add_argument(
-        "--max-range",
-        type=float,
-        default=MAX_STORABLE_RANGE_M,
-        help=f"LiDAR max range, m (<= {MAX_STORABLE_RANGE_M:g})",
-    )
+    add_lidar_range_options(p)
     p.add_argument(
         "--beam-spacing",
         type=float,
