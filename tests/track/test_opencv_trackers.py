@@ -67,6 +67,37 @@ def test_mil_follows_the_walker(birds) -> None:
     assert np.all(res.confidence[1:] == 1.0)
 
 
+def test_mil_starts_on_a_box_spanning_the_frame_height(birds) -> None:
+    # a person close to the camera fills the frame's height (simulated test_0004 ego_motion, v3):
+    # OpenCV's MIL asserts on such a box (no positive patch fits); ours shrinks it and tracks
+    first = birds.load("tir", 0)
+    h, w = first.shape
+    full = (300, 0, 60, h)
+    with pytest.raises(cv2.error):
+        cv2.TrackerMIL_create().init(cv2.cvtColor(first, cv2.COLOR_GRAY2BGR), full)
+    gt = birds.gt_xywh.copy()
+    gt[0] = full
+    seq = Sequence(birds.meta, gt, {m: birds._loaders[m] for m in birds.modalities})
+    res = track_sequence(MilTracker(), _head(seq, 3))
+    for box in res.boxes_xywh[1:]:
+        assert box[0] >= 0 and box[1] >= 0
+        assert box[0] + box[2] <= w and box[1] + box[3] <= h
+        assert box[3] >= h - 8  # shrunk by a few pixels only, not to a sliver
+    assert np.all(res.confidence[1:] == 1.0)
+
+
+def test_mil_starts_on_a_tiny_box(birds) -> None:
+    # a far person seen from above (simulated test_0011 elevated, v3: 2x4 px) hangs OpenCV's own
+    # TrackerMIL::init; ours grows the box to 6 px a side and tracks
+    gt = birds.gt_xywh.copy()
+    gt[0] = (194.0, 63.0, 2.0, 4.0)
+    seq = Sequence(birds.meta, gt, {m: birds._loaders[m] for m in birds.modalities})
+    res = track_sequence(MilTracker(), _head(seq, 3))
+    np.testing.assert_array_equal(res.boxes_xywh[1:, 2:], 6.0)  # MIL keeps the size it started on
+    # and searches within its default 25 px window of the grown box (centre 195, 65)
+    assert np.all(np.abs(res.boxes_xywh[1, :2] + 3 - (195, 65)) <= 25 + 1)
+
+
 def test_rect_is_inside_the_image() -> None:
     assert _rect(np.array([-3.2, 5.5, 10.0, 4.2]), 20, 12) == (0, 5, 7, 5)
     assert _rect(np.array([19.5, 11.5, 3.0, 3.0]), 20, 12) == (18, 10, 2, 2)

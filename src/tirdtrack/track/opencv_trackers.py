@@ -29,6 +29,10 @@ from .base import Tracker, clip_to_image
 
 __all__ = ["MilTracker", "NanoTracker", "nanotrack_model_files"]
 
+# the smallest box side OpenCV's MIL is started on (measured: 4×4, 3×4 and 2×10 px hang it in
+# TrackerMIL::init, 4×5 and 3×10 do not)
+_MIL_MIN_SIDE = 6
+
 
 def nanotrack_model_files() -> tuple[Path, Path]:
     """The shipped NanoTrack V2 ONNX pair ``(backbone, neck + head)``."""
@@ -76,8 +80,11 @@ class _OpenCvTracker(Tracker):
     def _initialize(self, frame: Frame, box_xywh: np.ndarray) -> None:
         width, height = self.image_size
         self._cv = self._create()
-        self._cv.init(_bgr(frame), _rect(box_xywh, width, height))
+        self._init_cv(_bgr(frame), _rect(box_xywh, width, height))
         self._box = box_xywh.copy()
+
+    def _init_cv(self, image: np.ndarray, rect: tuple[int, int, int, int]) -> None:
+        self._cv.init(image, rect)
 
     def _track(self, frame: Frame) -> tuple[np.ndarray, float]:
         width, height = self.image_size
@@ -128,3 +135,27 @@ class MilTracker(_OpenCvTracker):
 
     def _create(self):
         return cv2.TrackerMIL_create()
+
+    def _init_cv(self, image: np.ndarray, rect: tuple[int, int, int, int]) -> None:
+        """Two boxes OpenCV's MIL cannot start on. A tiny one (under ~20 px², e.g. 4×4 or 2×10:
+        a far person seen from above) makes its Haar-feature generator loop for ever; it is
+        grown about its centre to at least ``_MIL_MIN_SIDE`` px a side. One that spans the whole
+        frame height or width (a person close to the camera) leaves no room for the positive
+        patches MIL draws around it, and OpenCV asserts; it is shrunk about its centre, 2 px a
+        side at a time, until MIL takes it. Either way the first box MIL returns is that one."""
+        img_h, img_w = image.shape[:2]
+        x, y, w, h = rect
+        nw, nh = min(max(w, _MIL_MIN_SIDE), img_w), min(max(h, _MIL_MIN_SIDE), img_h)
+        x = min(max(x - (nw - w) // 2, 0), img_w - nw)
+        y = min(max(y - (nh - h) // 2, 0), img_h - nh)
+        w, h = nw, nh
+        for m in range(0, max(w, h) // 2):
+            r = (x + m, y + m, w - 2 * m, h - 2 * m)
+            if r[2] < _MIL_MIN_SIDE or r[3] < _MIL_MIN_SIDE:
+                break
+            try:
+                self._cv.init(image, r)
+                return
+            except cv2.error:
+                self._cv = self._create()
+        raise ValueError(f"MIL cannot initialise on the box {rect} in a {img_w}x{img_h} image")
