@@ -210,9 +210,9 @@ def speed(args: argparse.Namespace) -> int:
 
 
 def _option(text: str) -> tuple[str, object]:
-    from tirdtrack.cli.track_cmd import _option as parse
+    from tirdtrack.cli.options import key_value
 
-    return parse(text)
+    return key_value(text)
 
 
 def main(argv: list[str] | None = None) -> int:
