@@ -14,13 +14,16 @@ Data are simulator sequences from ``--data`` (a dataset folder, e.g. a ``tirdtra
 
     .venv/bin/python benchmarks/train_throughput.py        # tird_fast, stark_t_fast, tird_r50
     .venv/bin/python benchmarks/train_throughput.py --data cache/sim/train --threads 1
+    .venv/bin/python benchmarks/train_throughput.py --set train.channels_last=true
 """
 
 from __future__ import annotations
 
 import argparse
 import multiprocessing as mp
+import os
 import platform
+import queue
 import resource
 import tempfile
 import time
@@ -49,13 +52,16 @@ def _measure(path: str, args: argparse.Namespace, queue: Any) -> None:
         "train.device=cpu",
         "train.amp=off",
         f"train.samples_per_epoch={args.batch * args.steps}",
+        *args.set,
     ]
     cfg = load_config(path, over)
     torch.manual_seed(0)
     model = build_model(cfg.model)
     mods = tuple(model.modalities)
+    optional = tuple(getattr(model, "optional_modalities", ()))
     if args.data:
-        datasets, weights = load_datasets([DatasetSpec(args.data)], mods)
+        required = tuple(m for m in mods if m not in optional)
+        datasets, weights = load_datasets([DatasetSpec(args.data)], required)
     else:
         datasets, weights = [synthetic_dataset(6, n_frames=120, width=256, height=192)], [1.0]
     n = args.batch * args.steps
@@ -68,6 +74,7 @@ def _measure(path: str, args: argparse.Namespace, queue: Any) -> None:
         cfg.model.encoding,
         n,
         seed=0,
+        optional=optional,
     )
     t0 = time.perf_counter()
     items = [ds[i] for i in range(n)]
@@ -112,12 +119,21 @@ def main() -> None:
     p.add_argument("--threads", type=int, default=2, help="torch intra-op threads")
     p.add_argument("--workers", type=int, default=1, help="loader workers for the 'train' column")
     p.add_argument("--data", help="dataset folder (default: synthetic 256x192 sequences)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="config override for every config, e.g. train.channels_last=true (repeatable)",
+    )
     args = p.parse_args()
     ctx = mp.get_context("spawn")
     print(
         f"Machine: {platform.processor() or platform.machine()}, "
         f"{mp.cpu_count()} CPUs; batch {args.batch}, {args.threads} threads, "
-        f"{args.workers} loader worker(s), data: {args.data or 'synthetic 256x192'}\n"
+        f"{args.workers} loader worker(s), data: {args.data or 'synthetic 256x192'}"
+        f"{', set: ' + ' '.join(args.set) if args.set else ''}; load average "
+        f"{os.getloadavg()[0]:.2f} at start\n"
     )
     print(
         "| config | crops | params (M) | data (samples/s) | step (samples/s) "
@@ -128,7 +144,15 @@ def main() -> None:
         q = ctx.Queue()
         proc = ctx.Process(target=_measure, args=(path, args, q))
         proc.start()
-        r = q.get()
+        r = None
+        while r is None:
+            try:
+                r = q.get(timeout=5.0)
+            except queue.Empty:
+                if not proc.is_alive():  # it died (its traceback is above): do not wait forever
+                    raise SystemExit(
+                        f"{path}: measurement failed (exit code {proc.exitcode})"
+                    ) from None
         proc.join()
         # one row per config as soon as it is measured, so a slow config loses nothing before it
         print(

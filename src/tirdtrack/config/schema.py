@@ -156,6 +156,15 @@ class TrainConfig:
         amp: ``"auto"`` = bf16 on a CUDA device that supports it, fp16 otherwise, off on CPU.
         num_threads: torch intra-op threads of each process (0 = torch's default); on a small
             shared CPU 1 thread per process is often fastest.
+        channels_last: keep convolution weights and image batches in channels-last (NHWC)
+            memory, which oneDNN's CPU convolutions run faster (docs/training.md, "Training
+            speed"); the same model, summed in another order (not bit-identical to NCHW).
+        compile: ``torch.compile`` the network for training (inductor; on a CPU it needs a C++
+            compiler). The first steps pay the compile time; numerics differ in the last bits.
+        optimizer_impl: AdamW's (and gradient clipping's) implementation: ``"loop"`` (torch's
+            per-tensor loop, its CPU default), ``"foreach"`` (multi-tensor ops, bit-identical to
+            the loop), ``"fused"`` (one fused kernel, rounds differently); ``"auto"`` =
+            ``"foreach"``.
         checkpoint_every, val_every: in epochs; 0 disables (a final checkpoint is always written).
         keep_best: also keep ``best.pt``, the checkpoint of the best validation so far
             (``val/ao``, else ``val/iou``): ``keep_last`` would otherwise prune it.
@@ -192,6 +201,9 @@ class TrainConfig:
     amp: Literal["auto", "off", "bf16", "fp16"] = "auto"
     device: str = "auto"
     num_threads: int = 0
+    channels_last: bool = False
+    compile: bool = False
+    optimizer_impl: Literal["auto", "loop", "foreach", "fused"] = "auto"
     checkpoint_every: int = 10
     keep_last: int = 3
     keep_best: bool = True

@@ -140,8 +140,23 @@ def build_optimizer(
     weight_decay: float,
     betas: tuple[float, float] = (0.9, 0.999),
     backbone_param_keys: Iterable[str] = ("backbone",),
+    impl: str = "auto",
 ) -> torch.optim.AdamW:
-    """AdamW over :func:`param_groups`; the group names appear in the lr logs."""
+    """AdamW over :func:`param_groups`; the group names appear in the lr logs.
+
+    ``impl`` (``train.optimizer_impl``): ``"loop"`` is torch's per-tensor loop (its CPU default),
+    ``"foreach"`` the same arithmetic in multi-tensor ops (bit-identical, tests/train/test_speed.py;
+    torch's CUDA default), ``"fused"`` one fused kernel (rounds differently); ``"auto"`` =
+    ``"foreach"``.
+    """
+    kinds = {
+        "auto": {"foreach": True},
+        "loop": {"foreach": False},
+        "foreach": {"foreach": True},
+        "fused": {"fused": True},
+    }
+    if impl not in kinds:
+        raise ValueError(f"optimiser: unknown implementation {impl!r}; expected {sorted(kinds)}")
     groups = param_groups(model, lr, backbone_lr_mult, weight_decay, backbone_param_keys)
     if not groups:
         raise ValueError("optimiser: the model has no trainable parameters for this stage")
@@ -153,4 +168,4 @@ def build_optimizer(
             g["lr"],
             g["weight_decay"],
         )
-    return torch.optim.AdamW(groups, lr=lr, betas=betas, weight_decay=weight_decay)
+    return torch.optim.AdamW(groups, lr=lr, betas=betas, weight_decay=weight_decay, **kinds[impl])

@@ -24,6 +24,7 @@ __all__ = [
     "checkpoint_path",
     "resolve_device",
     "sum_across_ranks",
+    "to_channels_last",
     "to_device",
 ]
 
@@ -81,6 +82,16 @@ def to_device(batch: Any, device: torch.device) -> Any:
         return batch.to(device, non_blocking=True)
     if isinstance(batch, dict):
         return {k: to_device(v, device) for k, v in batch.items()}
+    return batch
+
+
+def to_channels_last(batch: Any) -> Any:
+    """4-D tensors (image batches), also inside (nested) dicts, in channels-last memory; the
+    rest as is (values unchanged, only the layout)."""
+    if isinstance(batch, torch.Tensor):
+        return batch.contiguous(memory_format=torch.channels_last) if batch.dim() == 4 else batch
+    if isinstance(batch, dict):
+        return {k: to_channels_last(v) for k, v in batch.items()}
     return batch
 
 

@@ -64,6 +64,7 @@ from .runtime import (
     amp_dtype,
     resolve_device,
     sum_across_ranks,
+    to_channels_last,
     to_device,
 )
 from .schedule import build_scheduler
@@ -185,6 +186,9 @@ class Trainer:
         if frozen:
             log.info("stage %r: %d parameter tensors frozen", self.tcfg.stage, len(frozen))
         self.model = model.to(device)
+        if self.tcfg.channels_last:
+            # 4-D weights (the convolutions) in NHWC; every image batch follows in ``step``
+            self.model.to(memory_format=torch.channels_last)
         self.optimizer = build_optimizer(
             self.model,
             self.tcfg.lr,
@@ -192,6 +196,7 @@ class Trainer:
             self.tcfg.weight_decay,
             self.tcfg.betas,
             self.tcfg.backbone_param_keys,
+            self.tcfg.optimizer_impl,
         )
         per_step = self.tcfg.batch_size * self.dist.world_size
         self.iters_per_epoch = self.tcfg.samples_per_epoch // per_step
@@ -222,6 +227,9 @@ class Trainer:
             self.net: nn.Module = nn.parallel.DistributedDataParallel(self.model, device_ids=ids)
         else:
             self.net = self.model
+        if self.tcfg.compile:
+            # the training forward only; validation and checkpoints use the plain module
+            self.net = torch.compile(self.net)  # type: ignore[assignment]
         self.trainable = [p for p in self.model.parameters() if p.requires_grad]
         self.epoch = 0
         self.iteration = 0
@@ -363,6 +371,8 @@ class Trainer:
     def step(self, batch: dict[str, Any]) -> dict[str, float]:
         """One optimisation step on one batch; returns the loss parts as floats."""
         batch = to_device(batch, self.device)
+        if self.tcfg.channels_last:
+            batch = to_channels_last(batch)
         with self.autocast():
             outputs = self.forward(batch)
         loss, parts = self.objective(outputs, batch)
@@ -378,7 +388,9 @@ class Trainer:
         else:
             loss.backward()
         if self.tcfg.grad_clip > 0:
-            nn.utils.clip_grad_norm_(self.trainable, self.tcfg.grad_clip)
+            # the multi-tensor norm gives the loop's result bit for bit (tests/train/test_speed.py)
+            foreach = self.tcfg.optimizer_impl != "loop"
+            nn.utils.clip_grad_norm_(self.trainable, self.tcfg.grad_clip, foreach=foreach)
         if self.scaler is not None:
             self.scaler.step(self.optimizer)
             self.scaler.update()
