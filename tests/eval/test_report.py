@@ -57,7 +57,16 @@ def test_report_values_and_files(tmp_path: Path) -> None:
     assert rep.by_tag["occlusion"]["perfect"].n_sequences == 1
 
     paths = write_report(rep, tmp_path / "report")
-    for key in ("markdown", "csv", "latex", "json", "scenarios", "success_plot", "precision_plot"):
+    for key in (
+        "markdown",
+        "csv",
+        "latex",
+        "json",
+        "scenarios",
+        "success_plot",
+        "precision_plot",
+        "prre_plot",
+    ):
         assert paths[key].is_file() and paths[key].stat().st_size > 0, key
     md = paths["markdown"].read_text()
     assert "| perfect | 1.000 | 1.000 | 1.000 |" in md

@@ -254,6 +254,15 @@ def _plot(report: Report, out: Path, which: str) -> Path:
             ax.plot(x, s.success_curve, label=f"{name} [AUC {_f3(s.auc)}]")
         ax.set(xlabel="Overlap threshold", ylabel="Success rate", title="Success plot")
         ax.set_xlim(0, 1)
+    elif which == "prre":
+        # VOT long-term: tracking precision against recall over the confidence thresholds, the
+        # F-maximising point marked
+        order = sorted(report.trackers.items(), key=lambda kv: -np.nan_to_num(kv[1].lt_f))
+        for name, s in order:
+            (line,) = ax.plot(s.lt_re_curve, s.lt_pr_curve, label=f"{name} [F {_f3(s.lt_f)}]")
+            ax.plot([s.lt_recall], [s.lt_precision], "o", color=line.get_color())
+        ax.set(xlabel="Tracking recall", ylabel="Tracking precision", title="Long-term Pr/Re (F)")
+        ax.set_xlim(0, 1)
     else:
         x = np.asarray(p.precision_thresholds_px)
         order = sorted(report.trackers.items(), key=lambda kv: -np.nan_to_num(kv[1].precision))
@@ -267,7 +276,7 @@ def _plot(report: Report, out: Path, which: str) -> Path:
         ax.set_xlim(0, float(x.max()))
     ax.set_ylim(0, 1.0)
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="lower left" if which == "success" else "lower right", fontsize=8)
+    ax.legend(loc="lower left" if which != "precision" else "lower right", fontsize=8)
     fig.tight_layout()
     path = out / f"{which}_plot.png"
     atomic_write(path, lambda f: fig.savefig(f, format="png"))
@@ -336,7 +345,8 @@ def _csv_text(rows: list[list[str]]) -> str:
 
 def write_report(report: Report, out_dir: str | Path) -> dict[str, Path]:
     """Write ``report.md``, ``table.csv``, ``table.tex``, ``scenarios.csv``, ``scores.json`` and
-    ``success_plot.png`` / ``precision_plot.png`` into ``out_dir``; returns name → path."""
+    ``success_plot.png`` / ``precision_plot.png`` / ``prre_plot.png`` (long-term Pr/Re) into
+    ``out_dir``; returns name → path."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths: dict[str, Path] = {}
@@ -357,5 +367,6 @@ def write_report(report: Report, out_dir: str | Path) -> dict[str, Path]:
     )
     paths["success_plot"] = _plot(report, out, "success")
     paths["precision_plot"] = _plot(report, out, "precision")
+    paths["prre_plot"] = _plot(report, out, "prre")
     log.info("report written to %s", out)
     return paths
