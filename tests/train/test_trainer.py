@@ -160,6 +160,28 @@ def test_init_from_checkpoint_and_kind_check(tmp_path: Path, tiny, sim_generator
         )
 
 
+def test_init_ckpt_takes_an_exported_model(tmp_path: Path, tiny) -> None:  # type: ignore[no-untyped-def]
+    # a shipped model (.safetensors + .json) can be trained further: ckpt: loads it whole
+    from tirdtrack.models import build_model, export_safetensors
+    from tirdtrack.train.run import apply_init
+
+    cfg = load_config(CONFIGS / "stark_t_fast.yaml", list(tiny))
+    torch.manual_seed(1)
+    src = build_model(cfg.model)
+    path = export_safetensors(tmp_path / "m.safetensors", src, cfg.model)
+    torch.manual_seed(2)
+    dst = build_model(cfg.model)
+    key = next(k for k, v in dst.state_dict().items() if v.is_floating_point() and v.numel() > 8)
+    assert not torch.equal(dst.state_dict()[key], src.state_dict()[key])
+    summary = apply_init(dst, f"ckpt:{path}", ())
+    assert summary.startswith("loaded ")
+    for k, v in src.state_dict().items():
+        torch.testing.assert_close(dst.state_dict()[k], v, rtol=0, atol=0)
+    other = load_config(CONFIGS / "tird_fast.yaml", list(tiny))
+    with pytest.raises(ValueError, match="not the same architecture"):
+        apply_init(build_model(other.model), f"ckpt:{path}", ())
+
+
 def test_learning_curves_png(tmp_path: Path) -> None:
     from tirdtrack.train import plot_learning_curves, read_metrics
 

@@ -42,7 +42,8 @@ def add_parser(
         "--init",
         metavar="KIND:PATH",
         help="initial weights: thermal:CKPT (phase-1 model into every stream; alias phase1:), "
-        "stark:CKPT (official STARK), imagenet:FILE (torchvision), ckpt:CKPT (same architecture)",
+        "stark:CKPT (official STARK), imagenet:FILE (torchvision), ckpt:CKPT (same "
+        "architecture: a .pt checkpoint or an exported .safetensors model)",
     )
     p.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue a run directory")
     p.add_argument(

@@ -15,7 +15,9 @@ Initialisation (``init``, ``KIND:PATH``):
   its MobileNetV3 trunk into every stream of a ``nanotrack``/``nanotrack_v3`` model, adapters set
   to grey replication, the rest fresh (the first step of the transfer chain);
 - ``ckpt:CKPT`` — a tirdtrack checkpoint of the *same* architecture, loaded whole (the score-head
-  stage starts from the phase-2 model this way); only score-head tensors may be missing.
+  stage starts from the phase-2 model this way); only score-head tensors may be missing. An
+  exported model (``.safetensors``, e.g. a shipped ``src/tirdtrack/assets/*.safetensors``) is
+  read the same way, so a shipped model can be trained further with the train CLI.
 """
 
 from __future__ import annotations
@@ -87,7 +89,12 @@ def apply_init(
     if not path.is_file():
         raise FileNotFoundError(f"--init {init}: file not found: {path}")
     if kind == "ckpt":
-        state = read_checkpoint(path)["model_state"]
+        if path.suffix == ".safetensors":
+            from tirdtrack.models import load_safetensors
+
+            state = load_safetensors(path)[0].state_dict()
+        else:
+            state = read_checkpoint(path)["model_state"]
         own = model.state_dict()
         unexpected = sorted(set(state) - set(own))
         missing = sorted(k for k in set(own) - set(state) if not k.startswith("score_head."))
