@@ -226,3 +226,38 @@ def test_optional_depth_thermal_only_sequences_and_dropout() -> None:
         build_pair_dataset(cfg, [full], [1.0], GEOM, mods, ENC, samples=4, seed=3)
     with pytest.raises(ValueError, match=r"modality_dropout\.depth must be in"):
         AugmentConfig(modality_dropout={"depth": 1.5})
+
+
+def test_distractor_centred_crop_labels_the_target() -> None:
+    # a crop built around another box: the label is the target where it lies in that crop, and a
+    # crop the target is not in is rejected (redrawn), never labelled with a box outside it
+    from tirdtrack.data.pairs import SampleRejectedError
+    from tirdtrack.data.sampler import SampleSpec
+
+    seqs = synthetic_dataset(1, n_frames=10)
+    seq = seqs[0]
+    ds = PairDataset(
+        PairSampler([seqs]),
+        GEOM,
+        ("tir",),
+        ENC,
+        4,
+        seed=0,
+        search_jitter=JitterConfig(0.0, 0.0),
+        augment=None,
+    )
+    gt = seq.gt_xywh[3]
+    side = np.sqrt(gt[2] * gt[3])
+    near = tuple(float(v) for v in np.add(gt, [0.8 * side, 0.0, 0.0, 0.0]))
+    item = ds.process(SampleSpec(0, 0, (0,), 0, 0, 3, near, 1.0), np.random.default_rng(0))
+    x, y, w, h = item["search_box"].numpy()
+    # the crop (factor 4 of the same-sized box) is centred 0.8 sides right of the target: its
+    # centre sits 0.8 / 4 = 0.2 of the crop left of the middle, at the middle's height
+    assert x + w / 2 == pytest.approx(0.5 - 0.2, abs=0.01)  # crops start on whole pixels
+    assert y + h / 2 == pytest.approx(0.5, abs=0.01)
+    tir = item["search"]["tir"][0].numpy()
+    xs = np.nonzero(tir > 0.32)[1]  # the warm ellipse is where the label says
+    assert abs((xs.mean() + 0.5) / 64 - (x + w / 2)) < 1.5 / 64
+    far = tuple(float(v) for v in np.add(gt, [2.0 * side, 0.0, 0.0, 0.0]))  # the crop's edge
+    with pytest.raises(SampleRejectedError, match="outside the distractor-centred crop"):
+        ds.process(SampleSpec(0, 0, (0,), 0, 0, 3, far, 1.0), np.random.default_rng(0))

@@ -77,3 +77,44 @@ def test_one_frame_sequences_pair_with_themselves() -> None:
     short = _Seq(_Meta("short", 2, 32, 32), _np.array([[4.0, 4.0, 8.0, 8.0], [_np.nan] * 4]), {})
     with pytest.raises(ValueError, match="visible"):
         PairSampler([[short]])
+
+
+def _with_others(seq, others):  # type: ignore[no-untyped-def]
+    from tirdtrack.core.sequence import Sequence
+
+    return Sequence(
+        seq.meta,
+        seq.gt_xywh,
+        {m: seq._loaders[m] for m in seq.modalities},
+        per_frame={"others_xywh": others},
+    )
+
+
+def test_distractor_centred_positives() -> None:
+    base = synthetic_sequence("d", n_frames=20, seed=6)
+    gt = base.gt_xywh
+    others = np.full((20, 2, 4), np.nan)
+    # frames 0-9: one person 10 px right of the target (within reach 1.5 * sqrt(w h)), one far
+    # away; frames 10-19: only the far one
+    others[:10, 0] = np.add(gt[:10], [10.0, 0, 0, 0])
+    others[:, 1] = np.add(gt, [500.0, 0, 0, 0])
+    assert np.all(1.5 * np.sqrt(gt[:, 2] * gt[:, 3]) >= 10.0)
+    seq = _with_others(base, others)
+    sampler = PairSampler([[seq]], max_gap=30, distractor_prob=1.0)
+    n_near = 0
+    for i in range(200):
+        s = sampler.sample(sample_rng(0, 0, i))
+        assert s.label == 1.0
+        if s.search_frame < 10:  # centred on the near person, never the far one
+            np.testing.assert_array_equal(s.search_box_xywh, others[s.search_frame, 0])
+            n_near += 1
+        else:  # nobody within reach: an ordinary pair
+            np.testing.assert_array_equal(s.search_box_xywh, gt[s.search_frame])
+    assert 50 < n_near < 150
+    # off (the default): the same draws as a sampler of a sequence without the list
+    plain = PairSampler([[base]], max_gap=30)
+    listed = PairSampler([[seq]], max_gap=30)
+    for i in range(50):
+        assert plain.sample(sample_rng(0, 0, i)) == listed.sample(sample_rng(0, 0, i))
+    with pytest.raises(ValueError, match="others_xywh must be"):
+        PairSampler([[_with_others(base, np.zeros((20, 4)))]])

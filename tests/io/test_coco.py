@@ -143,3 +143,14 @@ def test_real_hituav_val(shared_data: Path) -> None:
     assert linked and len(linked) < len(seqs)
     img = seqs[0].load("tir", 0)
     assert img.shape == (512, 640) and img.dtype == np.uint8
+
+
+def test_other_people_of_the_image_are_listed(tmp_path: Path) -> None:
+    # per frame, the other people of that image (nearest first; cars and the object itself not)
+    seqs = read_coco_sequences(_flight(tmp_path))
+    walker = next(s for s in seqs if len(s) == 2 and s.gt_xywh[0, 0] == 10)
+    others = walker.per_frame["others_xywh"]
+    assert others.shape == (2, 1, 4) and others.dtype == np.float32
+    np.testing.assert_allclose(others[:, 0], [[30, 10, 4, 8], [36, 8, 4, 8]])
+    still = next(s for s in seqs if len(s) == 1)
+    assert "others_xywh" not in still.per_frame  # alone in its image

@@ -65,3 +65,34 @@ def test_agc_option_writes_the_8bit_video(tmp_path: Path) -> None:
     assert "--tir agc" in seq.meta.provenance["command"]
     with pytest.raises(ValueError, match="--tir 'x'"):
         simulate_sequence(tmp_path / "b", "walk", 2, 1, rig=rig, tir="x")
+
+
+def test_others_boxes_from_the_id_buffer() -> None:
+    from tirdtrack.sim.simulator import PERSON_ID0
+    from tirdtrack.sim.writer import OTHER_MIN_PX, others_boxes
+
+    ids = np.full((10, 12), 5, np.int32)  # static ids < PERSON_ID0
+    ids[2:6, 1:3] = PERSON_ID0 + 4  # the target (k = 0): never listed
+    ids[1:4, 5:9] = PERSON_ID0 + 100 + 2  # bystander 1: rows 1-3, cols 5-8, two parts
+    ids[4, 7] = PERSON_ID0 + 100 + 7
+    ids[9, 11] = PERSON_ID0 + 300  # bystander 3: one pixel, under OTHER_MIN_PX
+    assert OTHER_MIN_PX > 1
+    out = others_boxes(ids, 3)
+    assert out.dtype == np.float32 and out.shape == (3, 4)
+    np.testing.assert_array_equal(out[0], [5, 1, 4, 4])  # x, y, w, h
+    assert np.isnan(out[1]).all() and np.isnan(out[2]).all()  # 2 out of view, 3 too small
+
+
+def test_bystanders_are_written_as_others(tmp_path: Path) -> None:
+    rig = Rig(width=96, height=72)
+    out = simulate_sequence(tmp_path / "seq", "side_by_side", 2, 3, rig=rig)
+    seq = read_sequence(out)
+    sim = Simulator(build_scenario("side_by_side", 2, 3 / rig.fps), rig, seed=2, agc=False)
+    from tirdtrack.sim.writer import others_boxes
+
+    others = seq.per_frame["others_xywh"]
+    assert others.shape == (3, len(sim.spec.scene.people) - 1, 4)
+    for f in sim.frames(3):
+        np.testing.assert_array_equal(others[f.index], others_boxes(f.ids, others.shape[1]))
+    assert np.isfinite(others).any()  # the walker beside the target is in view
+    assert "others_xywh" in seq.meta.extra["per_frame"]

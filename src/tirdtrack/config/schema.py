@@ -130,6 +130,12 @@ class DataConfig:
     max_gap: int = 200
     min_visible: int = 2
     negative_prob: float = 0.0
+    #: share of positive training pairs whose search crop is centred on another person in view
+    #: beside the target (``per_frame`` ``others_xywh``: simulated sequences, COCO / HIT-UAV
+    #: images) while the label stays the target: the model learns to keep its own person next to
+    #: a similar one instead of the crop's centre (DaSiamRPN's distractor-aware pairs). Drawn only
+    #: when > 0; sequences without ``others_xywh`` give ordinary pairs. Training pairs only.
+    distractor_prob: float = 0.0
     search_jitter: JitterConfig = field(default_factory=lambda: JitterConfig(4.5, 0.5))
     template_jitter: JitterConfig = field(default_factory=JitterConfig)
     augment: AugmentConfig = field(default_factory=AugmentConfig)
@@ -141,6 +147,8 @@ class DataConfig:
             raise ValueError(f"data.max_gap must be >= 1, got {self.max_gap}")
         if not 0.0 <= self.negative_prob <= 1.0:
             raise ValueError(f"data.negative_prob must be in [0, 1], got {self.negative_prob}")
+        if not 0.0 <= self.distractor_prob <= 1.0:
+            raise ValueError(f"data.distractor_prob must be in [0, 1], got {self.distractor_prob}")
 
 
 @dataclass(frozen=True)

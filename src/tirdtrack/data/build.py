@@ -40,6 +40,7 @@ def build_pair_dataset(
         num_templates=geometry.num_templates,
         negative_prob=cfg.negative_prob if negative_prob is None else negative_prob,
         min_visible=cfg.min_visible,
+        distractor_prob=cfg.distractor_prob if train else 0.0,
     )
     return PairDataset(
         sampler,

@@ -11,6 +11,13 @@ sequence, an object of a still image, is its own template and search frame. Nega
 (label 0, for the score head, STARK-ST stage 2): the search frame is one where the target is
 absent, cropped around a box of ``W/8 × H/8`` at the image centre; a sequence without absent frames
 gives a frame of another sequence with that sequence's own target instead (stark.md §3.2).
+
+Distractor-centred positives (``distractor_prob``; DaSiamRPN's distractor-aware training): a
+positive whose search crop is built around another person visible in the same frame (the
+sequence's ``per_frame["others_xywh"]``, ``(N, K, 4)``, NaN rows = not in view) whose centre is
+within ``distractor_reach`` × √(w·h) of the target's, the label still the target. A tracker's
+search crop is centred where the target was; next to a similar person the model must find its own
+one off-centre rather than whoever stands at the centre.
 """
 
 from __future__ import annotations
@@ -63,6 +70,10 @@ class PairSampler:
         num_templates: template frames per sample (2 for STARK-ST).
         negative_prob: probability that a sample is a negative.
         min_visible: sequences with fewer visible frames are never drawn.
+        distractor_prob: probability that a positive is distractor-centred (when the search
+            frame has another person within reach; drawn only when > 0).
+        distractor_reach: largest distance between the target's and the other person's
+            centres, in units of the target's √(w·h).
 
     Raises:
         ValueError: no dataset has an eligible sequence, or weights do not match datasets.
@@ -76,6 +87,8 @@ class PairSampler:
         num_templates: int = 1,
         negative_prob: float = 0.0,
         min_visible: int = 2,
+        distractor_prob: float = 0.0,
+        distractor_reach: float = 1.5,
     ) -> None:
         self.datasets = [list(d) for d in datasets]
         w = np.ones(len(self.datasets)) if weights is None else np.asarray(weights, np.float64)
@@ -84,6 +97,10 @@ class PairSampler:
         self.max_gap = int(max_gap)
         self.num_templates = int(num_templates)
         self.negative_prob = float(negative_prob)
+        self.distractor_prob = float(distractor_prob)
+        self.distractor_reach = float(distractor_reach)
+        # the other people in view per sequence (None: the sequence does not list them)
+        self._others = [[_others_of(s) for s in d] for d in self.datasets]
         # visible frame indices per sequence (boxes finite with positive size)
         self._visible = [
             [np.flatnonzero(is_valid_box_xywh(s.gt_xywh)) for s in d] for d in self.datasets
@@ -125,6 +142,31 @@ class PairSampler:
         pool = others if len(others) else window
         return int(pool[rng.integers(len(pool))])
 
+    def _distractor(
+        self,
+        others: np.ndarray | None,
+        frame: int,
+        target: tuple[float, ...],
+        rng: np.random.Generator,
+    ) -> tuple[float, float, float, float] | None:
+        """A box of another person in ``frame`` within reach of ``target``, or ``None``."""
+        if others is None:
+            return None
+        boxes = others[frame]
+        ok = is_valid_box_xywh(boxes)
+        if not ok.any():
+            return None
+        boxes = boxes[ok]
+        x, y, w, h = target
+        dist = np.hypot(
+            boxes[:, 0] + boxes[:, 2] / 2 - (x + w / 2), boxes[:, 1] + boxes[:, 3] / 2 - (y + h / 2)
+        )
+        near = np.flatnonzero(dist <= self.distractor_reach * np.sqrt(w * h))
+        if not len(near):
+            return None
+        pick = boxes[near[rng.integers(len(near))]]
+        return (float(pick[0]), float(pick[1]), float(pick[2]), float(pick[3]))
+
     def sample(self, rng: np.random.Generator) -> SampleSpec:
         """One sample; all randomness from ``rng`` (see :func:`sample_rng`)."""
         negative = rng.random() < self.negative_prob
@@ -139,6 +181,10 @@ class PairSampler:
         seq = self.datasets[d][j]
         if not negative:
             box = tuple(float(v) for v in seq.gt_xywh[search])
+            if self.distractor_prob > 0 and rng.random() < self.distractor_prob:
+                other = self._distractor(self._others[d][j], search, box, rng)
+                if other is not None:
+                    box = other  # the crop around the other person; the label stays the target
             return SampleSpec(d, j, (t0, *extra), d, j, search, box, 1.0)  # type: ignore[arg-type]
         absent = self._absent[d][j]
         if len(absent):
@@ -158,3 +204,17 @@ class PairSampler:
         frame = int(vis2[rng.integers(len(vis2))])
         box = tuple(float(v) for v in self.datasets[d2][j2].gt_xywh[frame])
         return SampleSpec(d, j, (t0, *extra), d2, j2, frame, box, 0.0)  # type: ignore[arg-type]
+
+
+def _others_of(seq: Sequence) -> np.ndarray | None:
+    """``per_frame["others_xywh"]`` as float64 ``(N, K, 4)``, or ``None`` if absent or empty."""
+    arr = seq.per_frame.get("others_xywh")
+    if arr is None:
+        return None
+    arr = np.asarray(arr, np.float64)
+    if arr.ndim != 3 or arr.shape[0] != len(seq) or arr.shape[2] != 4:
+        raise ValueError(
+            f"{seq.path or seq.name}: per_frame others_xywh must be (N, K, 4) with N = "
+            f"{len(seq)}, got {arr.shape}"
+        )
+    return arr if arr.shape[1] else None

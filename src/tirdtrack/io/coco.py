@@ -199,6 +199,30 @@ class _ImageLoader:
         return img
 
 
+#: other objects of the category listed per frame of a sequence (the nearest ones)
+MAX_OTHERS = 8
+
+
+def _others(images: list[CocoImage], members: list[tuple[int, int]], cat: int) -> np.ndarray:
+    """``(n_frames, K, 4)`` float32: per frame, the other objects of ``cat`` in that image
+    (nearest centres first, at most :data:`MAX_OTHERS`, NaN-padded; degenerate boxes left out) —
+    the distractors of distractor-aware training pairs."""
+    per: list[np.ndarray] = []
+    for k, i in members:
+        im = images[k]
+        sel = np.flatnonzero(im.categories == cat)
+        sel = sel[sel != i]
+        boxes = np.asarray(im.boxes_xywh[sel], np.float64).reshape(-1, 4)
+        boxes = boxes[(boxes[:, 2] > 0) & (boxes[:, 3] > 0)]
+        c = im.boxes_xywh[i, :2] + im.boxes_xywh[i, 2:] / 2
+        dist = np.hypot(*(boxes[:, :2] + boxes[:, 2:] / 2 - c).T)
+        per.append(boxes[np.argsort(dist, kind="stable")[:MAX_OTHERS]])
+    out = np.full((len(members), max((len(b) for b in per), default=0), 4), np.nan, np.float32)
+    for f, b in enumerate(per):
+        out[f, : len(b)] = b
+    return out
+
+
 def read_coco_sequences(
     path: str | Path,
     image_dir: str | Path | None = None,
@@ -220,7 +244,9 @@ def read_coco_sequences(
 
     Returns:
         One :class:`Sequence` per linked object (``tags`` ``("coco", "linked")``, frames in
-        flight order) and per unlinked object (``("coco", "still")``, one frame).
+        flight order) and per unlinked object (``("coco", "still")``, one frame); where the
+        images hold other objects of the category, ``per_frame["others_xywh"]`` lists them
+        (``(N, K, 4)``, nearest first, NaN-padded).
 
     Raises:
         DatasetError: unreadable or malformed file, unknown category, missing image folder.
@@ -289,7 +315,9 @@ def read_coco_sequences(
         except ValueError as exc:  # a name or image size the sequence format refuses
             raise DatasetError(path, f"image {first.path.name!r}: {exc}") from None
         loader = _ImageLoader(files, first.width, first.height)
-        seqs.append(Sequence(meta, gt, {"tir": loader}, path=str(path)))
+        others = _others(images, members, cat)
+        per_frame = {"others_xywh": others} if others.shape[1] else None
+        seqs.append(Sequence(meta, gt, {"tir": loader}, per_frame=per_frame, path=str(path)))
     n_linked = sum(1 for s in seqs if len(s) > 1)
     log.info(
         "%s: %d %s objects in %d images: %d linked sequences (%d frames), %d stills",

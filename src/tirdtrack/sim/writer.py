@@ -3,9 +3,11 @@
 Sequence folder (through :func:`tirdtrack.io.sequence_folder.write_sequence`): ``tir/`` raw
 16-bit counts (centikelvin, ``meta.json`` declares counts → °C), ``depth/`` the projected sparse
 LiDAR depth, optional ``rgb/``, ``groundtruth.txt``, ``per_frame.npz`` (``visible_fraction``
-``(N,)`` float32, ``target_xyz_cam`` ``(N, 3)`` float32 metres, ``visible_px`` ``(N,)`` int32) and
-``meta.json``. The simulator adds ``depth_true/NNNNNN.png`` (dense true camera-z depth, uint16 mm,
-0 = nothing), declared in ``meta.extra["depth_true"]``.
+``(N,)`` float32, ``target_xyz_cam`` ``(N, 3)`` float32 metres, ``visible_px`` ``(N,)`` int32 and,
+with bystanders, ``others_xywh`` ``(N, K, 4)`` float32: the other people's tight boxes, NaN out of
+view, for distractor-aware training pairs) and ``meta.json``. The simulator adds
+``depth_true/NNNNNN.png`` (dense true camera-z depth, uint16 mm, 0 = nothing), declared in
+``meta.extra["depth_true"]``.
 
 ``raw/`` (with ``raw=True``) is a robot-log folder that ``tirdtrack convert`` reads
 (:func:`tirdtrack.convert.build.folder_source`; file stems are integer nanosecond timestamps):
@@ -39,7 +41,7 @@ from tirdtrack.sim import SIM_VERSION
 from .lidar import POINT_DTYPE, RAW_POINT_DTYPE
 from .radiometry import tir_encoding
 from .scenarios import build_scenario, suite_plan
-from .simulator import Rig, Simulator
+from .simulator import PERSON_ID0, Rig, Simulator
 
 __all__ = ["DEPTH_TRUE_DIR", "simulate_sequence", "simulate_suite"]
 
@@ -48,6 +50,28 @@ log = logging.getLogger(__name__)
 DEPTH_TRUE_DIR = "depth_true"
 RGB_LIGHTING = ("lit", "dim", "dark", "backlit")
 TIR_KINDS = ("raw", "agc")
+
+
+#: fewest visible pixels for another person's box in ``others_xywh`` (a hand past an occluder
+#: is not a person a tracker could take for the target)
+OTHER_MIN_PX = 4
+
+
+def others_boxes(ids: np.ndarray, n_others: int) -> np.ndarray:
+    """``(n_others, 4)`` float32 tight xywh boxes of bystanders ``1..n_others`` in an id buffer
+    (people are ``PERSON_ID0 + 100·k + part``), NaN where fewer than :data:`OTHER_MIN_PX` of
+    their pixels are visible."""
+    out = np.full((n_others, 4), np.nan, np.float32)
+    person = (ids - PERSON_ID0) // 100  # k for people's pixels
+    person = np.where(ids >= PERSON_ID0, person, -1)
+    for k in range(1, n_others + 1):
+        mask = person == k
+        if np.count_nonzero(mask) < OTHER_MIN_PX:
+            continue
+        rows = np.flatnonzero(mask.any(axis=1))
+        cols = np.flatnonzero(mask.any(axis=0))
+        out[k - 1] = (cols[0], rows[0], cols[-1] + 1 - cols[0], rows[-1] + 1 - rows[0])
+    return out
 
 
 def simulate_sequence(
@@ -106,6 +130,8 @@ def simulate_sequence(
     vis_frac = np.zeros(n_frames, np.float32)
     vis_px = np.zeros(n_frames, np.int32)
     xyz = np.full((n_frames, 3), np.nan, np.float32)
+    n_others = max(len(spec.scene.people) - 1, 0)
+    others = np.full((n_frames, n_others, 4), np.nan, np.float32)
     t_ns = []
     (out / DEPTH_TRUE_DIR).mkdir(parents=True, exist_ok=True)
     if raw:
@@ -116,6 +142,8 @@ def simulate_sequence(
         tir_frames[i], gt[i] = (f.agc if agc8 else f.tir), f.box_xywh
         depth_mm[i] = depth_to_raw(f.depth_m)
         vis_frac[i], vis_px[i], xyz[i] = f.visible_fraction, f.visible_px, f.target_xyz_cam
+        if n_others:
+            others[i] = others_boxes(f.ids, n_others)
         if rgbs is not None:
             rgbs[i] = f.rgb
         t_ns.append(f.t_ns)
@@ -169,6 +197,14 @@ def simulate_sequence(
                 "fraction of its extent",
                 "visible_px": "target pixels visible",
                 "target_xyz_cam": "target torso centre, camera frame, metres",
+                **(
+                    {
+                        "others_xywh": "tight boxes of the other people's visible pixels "
+                        f"(bystander k at [:, k-1]; NaN under {OTHER_MIN_PX} px)"
+                    }
+                    if n_others
+                    else {}
+                ),
             },
             "lidar": {
                 "model": "VLP-16",
@@ -186,7 +222,12 @@ def simulate_sequence(
         iter(tir_frames),
         (d * DEPTH_SCALE_M for d in depth_mm),
         None if rgbs is None else iter(rgbs),
-        per_frame={"visible_fraction": vis_frac, "visible_px": vis_px, "target_xyz_cam": xyz},
+        per_frame={
+            "visible_fraction": vis_frac,
+            "visible_px": vis_px,
+            "target_xyz_cam": xyz,
+            **({"others_xywh": others} if n_others else {}),
+        },
     )
     if raw:
         _write_raw(out / "raw", sim, n_frames, t_ns)
