@@ -118,3 +118,10 @@ def test_distractor_centred_positives() -> None:
         assert plain.sample(sample_rng(0, 0, i)) == listed.sample(sample_rng(0, 0, i))
     with pytest.raises(ValueError, match="others_xywh must be"):
         PairSampler([[_with_others(base, np.zeros((20, 4)))]])
+
+
+def test_distractor_prob_without_listed_people_warns(caplog) -> None:  # type: ignore[no-untyped-def]
+    seq = synthetic_sequence("plain", n_frames=10, seed=7)
+    with caplog.at_level("WARNING", logger="tirdtrack.data.sampler"):
+        PairSampler([[seq]], distractor_prob=0.5)
+    assert "lists other people" in caplog.text and "plain" in caplog.text

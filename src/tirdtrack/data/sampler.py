@@ -22,6 +22,7 @@ one off-centre rather than whoever stands at the centre.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence as SequenceABC
 from dataclasses import dataclass
 
@@ -31,6 +32,8 @@ from tirdtrack.core.boxes import is_valid_box_xywh
 from tirdtrack.core.sequence import Sequence
 
 __all__ = ["PairSampler", "SampleSpec", "sample_rng"]
+
+log = logging.getLogger(__name__)
 
 
 def sample_rng(seed: int, epoch: int, index: int, stream: int = 0) -> np.random.Generator:
@@ -101,6 +104,17 @@ class PairSampler:
         self.distractor_reach = float(distractor_reach)
         # the other people in view per sequence (None: the sequence does not list them)
         self._others = [[_others_of(s) for s in d] for d in self.datasets]
+        if self.distractor_prob > 0:
+            for d, others in zip(self.datasets, self._others, strict=True):
+                if d and all(o is None for o in others):
+                    where = d[0].path or d[0].name
+                    log.warning(
+                        "data.distractor_prob %.2f: no sequence of the dataset of %s lists other "
+                        "people (per_frame others_xywh); its pairs stay ordinary (a simulator "
+                        "cache written before others_xywh existed: remove it to re-simulate)",
+                        self.distractor_prob,
+                        where,
+                    )
         # visible frame indices per sequence (boxes finite with positive size)
         self._visible = [
             [np.flatnonzero(is_valid_box_xywh(s.gt_xywh)) for s in d] for d in self.datasets
