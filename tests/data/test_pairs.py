@@ -228,7 +228,7 @@ def test_optional_depth_thermal_only_sequences_and_dropout() -> None:
         AugmentConfig(modality_dropout={"depth": 1.5})
 
 
-def test_distractor_centred_crop_labels_the_target() -> None:
+def test_off_centre_crop_labels_the_target() -> None:
     # a crop built around another box: the label is the target where it lies in that crop, and a
     # crop the target is not in is rejected (redrawn), never labelled with a box outside it
     from tirdtrack.data.pairs import SampleRejectedError
@@ -259,5 +259,5 @@ def test_distractor_centred_crop_labels_the_target() -> None:
     xs = np.nonzero(tir > 0.32)[1]  # the warm ellipse is where the label says
     assert abs((xs.mean() + 0.5) / 64 - (x + w / 2)) < 1.5 / 64
     far = tuple(float(v) for v in np.add(gt, [2.0 * side, 0.0, 0.0, 0.0]))  # the crop's edge
-    with pytest.raises(SampleRejectedError, match="outside the distractor-centred crop"):
+    with pytest.raises(SampleRejectedError, match="outside the distractor pair's crop"):
         ds.process(SampleSpec(0, 0, (0,), 0, 0, 3, far, 1.0), np.random.default_rng(0))

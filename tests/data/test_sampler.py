@@ -90,7 +90,7 @@ def _with_others(seq, others):  # type: ignore[no-untyped-def]
     )
 
 
-def test_distractor_centred_positives() -> None:
+def test_distractor_pairs_centre_between_the_two_people() -> None:
     base = synthetic_sequence("d", n_frames=20, seed=6)
     gt = base.gt_xywh
     others = np.full((20, 2, 4), np.nan)
@@ -105,11 +105,15 @@ def test_distractor_centred_positives() -> None:
     for i in range(200):
         s = sampler.sample(sample_rng(0, 0, i))
         assert s.label == 1.0
-        if s.search_frame < 10:  # centred on the near person, never the far one
-            np.testing.assert_array_equal(s.search_box_xywh, others[s.search_frame, 0])
+        t = gt[s.search_frame]
+        box = np.asarray(s.search_box_xywh)
+        np.testing.assert_array_equal(box[2:], t[2:])  # the target's size
+        if s.search_frame < 10 and box[0] != t[0]:
+            # centred between the target and the near person (10 px right), never the far one
+            assert t[0] < box[0] <= t[0] + 10.0 and box[1] == t[1]
             n_near += 1
-        else:  # nobody within reach: an ordinary pair
-            np.testing.assert_array_equal(s.search_box_xywh, gt[s.search_frame])
+        elif s.search_frame >= 10:  # nobody within reach: an ordinary pair
+            np.testing.assert_array_equal(box, t)
     assert 50 < n_near < 150
     # off (the default): the same draws as a sampler of a sequence without the list
     plain = PairSampler([[base]], max_gap=30)

@@ -130,11 +130,11 @@ class DataConfig:
     max_gap: int = 200
     min_visible: int = 2
     negative_prob: float = 0.0
-    #: share of positive training pairs whose search crop is centred on another person in view
-    #: beside the target (``per_frame`` ``others_xywh``: simulated sequences, COCO / HIT-UAV
-    #: images) while the label stays the target: the model learns to keep its own person next to
-    #: a similar one instead of the crop's centre (DaSiamRPN's distractor-aware pairs). Drawn only
-    #: when > 0; sequences without ``others_xywh`` give ordinary pairs. Training pairs only.
+    #: share of positive training pairs that show another person beside the target (``per_frame``
+    #: ``others_xywh``: simulated sequences, COCO / HIT-UAV images) with the search crop centred
+    #: between the two, the label the target: the model learns to keep its own person next to a
+    #: similar one by appearance (after DaSiamRPN's distractor-aware pairs). Drawn only when > 0;
+    #: sequences without ``others_xywh`` give ordinary pairs. Training pairs only.
     distractor_prob: float = 0.0
     search_jitter: JitterConfig = field(default_factory=lambda: JitterConfig(4.5, 0.5))
     template_jitter: JitterConfig = field(default_factory=JitterConfig)

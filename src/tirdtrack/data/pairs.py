@@ -276,11 +276,11 @@ class PairDataset(Dataset):
             target = sseq.gt_xywh[spec.search_frame]
             box = box_to_crop(target, search.params) / g.search_size
             if tuple(float(v) for v in target) != tuple(spec.search_box_xywh):
-                # a distractor-centred crop (PairSampler.distractor_prob): the target must lie in
-                # it, its centre off the outermost 5 % (a centre head has a cell for it)
+                # a distractor pair's crop (PairSampler.distractor_prob), centred off the target:
+                # the target must lie in it, its centre off the outermost 5 %
                 cx, cy = box[0] + box[2] / 2, box[1] + box[3] / 2
                 if not (0.05 <= cx <= 0.95 and 0.05 <= cy <= 0.95):
-                    raise SampleRejectedError("the target lies outside the distractor-centred crop")
+                    raise SampleRejectedError("the target lies outside the distractor pair's crop")
         else:
             box = np.zeros(4)
         aug = self.augment is not None

@@ -12,12 +12,14 @@ sequence, an object of a still image, is its own template and search frame. Nega
 absent, cropped around a box of ``W/8 × H/8`` at the image centre; a sequence without absent frames
 gives a frame of another sequence with that sequence's own target instead (stark.md §3.2).
 
-Distractor-centred positives (``distractor_prob``; DaSiamRPN's distractor-aware training): a
-positive whose search crop is built around another person visible in the same frame (the
-sequence's ``per_frame["others_xywh"]``, ``(N, K, 4)``, NaN rows = not in view) whose centre is
-within ``distractor_reach`` × √(w·h) of the target's, the label still the target. A tracker's
-search crop is centred where the target was; next to a similar person the model must find its own
-one off-centre rather than whoever stands at the centre.
+Distractor pairs (``distractor_prob``; after DaSiamRPN's distractor-aware training): a positive
+whose frame shows another person (the sequence's ``per_frame["others_xywh"]``, ``(N, K, 4)``, NaN
+rows = not in view) whose centre is within ``distractor_reach`` × √(w·h) of the target's gets
+its search crop centred on a point drawn uniformly on the segment from the target's centre to
+that person's (at the target's size), the label still the target. Both people are then in the
+crop and either may be the nearer to its centre, so the model has to tell its own person by
+appearance: neither "whoever is at the centre" nor "whoever is not" is right. (Crops centred on
+the other person alone taught the second rule: the tracker then jumped to bystanders.)
 """
 
 from __future__ import annotations
@@ -73,7 +75,7 @@ class PairSampler:
         num_templates: template frames per sample (2 for STARK-ST).
         negative_prob: probability that a sample is a negative.
         min_visible: sequences with fewer visible frames are never drawn.
-        distractor_prob: probability that a positive is distractor-centred (when the search
+        distractor_prob: probability that a positive is a distractor pair (when the search
             frame has another person within reach; drawn only when > 0).
         distractor_reach: largest distance between the target's and the other person's
             centres, in units of the target's √(w·h).
@@ -163,7 +165,8 @@ class PairSampler:
         target: tuple[float, ...],
         rng: np.random.Generator,
     ) -> tuple[float, float, float, float] | None:
-        """A box of another person in ``frame`` within reach of ``target``, or ``None``."""
+        """The search-crop box of a distractor pair: ``target`` moved a uniform fraction of the
+        way towards another person in ``frame`` within reach; ``None`` if there is none."""
         if others is None:
             return None
         boxes = others[frame]
@@ -179,7 +182,10 @@ class PairSampler:
         if not len(near):
             return None
         pick = boxes[near[rng.integers(len(near))]]
-        return (float(pick[0]), float(pick[1]), float(pick[2]), float(pick[3]))
+        u = rng.random()
+        dx = pick[0] + pick[2] / 2 - (x + w / 2)
+        dy = pick[1] + pick[3] / 2 - (y + h / 2)
+        return (float(x + u * dx), float(y + u * dy), float(w), float(h))
 
     def sample(self, rng: np.random.Generator) -> SampleSpec:
         """One sample; all randomness from ``rng`` (see :func:`sample_rng`)."""
@@ -198,7 +204,7 @@ class PairSampler:
             if self.distractor_prob > 0 and rng.random() < self.distractor_prob:
                 other = self._distractor(self._others[d][j], search, box, rng)
                 if other is not None:
-                    box = other  # the crop around the other person; the label stays the target
+                    box = other  # the crop between the two people; the label stays the target
             return SampleSpec(d, j, (t0, *extra), d, j, search, box, 1.0)  # type: ignore[arg-type]
         absent = self._absent[d][j]
         if len(absent):
