@@ -18,8 +18,8 @@ rows = not in view) whose centre is within ``distractor_reach`` × √(w·h) of 
 its search crop centred on a point drawn uniformly on the segment from the target's centre to
 that person's (at the target's size), the label still the target. Both people are then in the
 crop and either may be the nearer to its centre, so the model has to tell its own person by
-appearance: neither "whoever is at the centre" nor "whoever is not" is right. (Crops centred on
-the other person alone taught the second rule: the tracker then jumped to bystanders.)
+appearance: neither "whoever is at the centre" nor "whoever is not" is right (crops centred on
+the other person alone could teach the second rule).
 """
 
 from __future__ import annotations
