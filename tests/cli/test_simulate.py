@@ -52,7 +52,9 @@ def test_sequence_with_raw_streams_is_byte_identical_twice(tmp_path: Path) -> No
     assert seq.load("tir", 0).dtype == np.uint16
     assert "occlusion" in seq.meta.tags and seq.meta.provenance["seed"] == 7
     assert seq.meta.tir.counts_to_c_gain == 0.01
-    assert set(seq.per_frame) == {"visible_fraction", "visible_px", "target_xyz_cam"}
+    # the occluder is a second person: its boxes are listed for distractor pairs
+    assert set(seq.per_frame) == {"visible_fraction", "visible_px", "target_xyz_cam", "others_xywh"}
+    assert seq.per_frame["others_xywh"].shape == (4, 1, 4)
     assert (outs[0] / "depth_true" / "000003.png").is_file()
     first_sweep = sorted((outs[0] / "raw" / "lidar").glob("*.npy"), key=lambda p: int(p.stem))[0]
     cloud = read_npy(first_sweep)
