@@ -76,8 +76,7 @@ def hituav_pair_iou(model_path: str, n_pairs: int = 512, seed: int = 0) -> float
     """Mean crop IoU of a model's box on ``n_pairs`` fixed HIT-UAV val pairs (positives only)."""
     from tirdtrack.config.schema import DataConfig, JitterConfig
     from tirdtrack.core.boxes import torch_box_iou
-    from tirdtrack.data.build import build_pair_dataset
-    from tirdtrack.data.pairs import CropGeometry
+    from tirdtrack.data.build import model_pair_dataset, required_modalities
     from tirdtrack.io.coco import read_coco_sequences
     from tirdtrack.models import load_checkpoint, load_safetensors
     from tirdtrack.train.objective import gt_xyxy_clamped
@@ -88,22 +87,10 @@ def hituav_pair_iou(model_path: str, n_pairs: int = 512, seed: int = 0) -> float
     seqs = read_coco_sequences(SHARED / "hituav_person" / "val.json")
     # the fast family's training jitter (base_fast.yaml): the target may sit off the crop centre
     data_cfg = DataConfig(search_jitter=JitterConfig(3.6, 0.5))
-    modalities = tuple(net.modalities)
-    optional = tuple(getattr(net, "optional_modalities", ()))
-    if any(m != "tir" and m not in optional for m in modalities):
+    if any(m != "tir" for m in required_modalities(net)):
         return math.nan  # a model that needs depth: the pairs are thermal only
-    ds = build_pair_dataset(
-        data_cfg,
-        [seqs],
-        [1.0],
-        CropGeometry.from_model(net),
-        modalities,
-        cfg.encoding,
-        n_pairs,
-        seed,
-        train=False,
-        negative_prob=0.0,
-        optional=optional,
+    ds = model_pair_dataset(
+        data_cfg, net, cfg.encoding, [seqs], [1.0], n_pairs, seed, train=False, negative_prob=0.0
     )
     ious = []
     with torch.inference_mode():

@@ -25,7 +25,7 @@ def main() -> None:
 
     from tirdtrack.config import load_config
     from tirdtrack.config.schema import DatasetSpec
-    from tirdtrack.data import CropGeometry, build_pair_dataset, load_datasets
+    from tirdtrack.data import load_datasets, model_pair_dataset, required_modalities
     from tirdtrack.models import build_model
     from tirdtrack.train.trainer import Trainer
 
@@ -49,22 +49,9 @@ def main() -> None:
     cfg = load_config(args.config, base)
     torch.manual_seed(0)
     model = build_model(cfg.model)
-    mods, opt = tuple(model.modalities), tuple(model.optional_modalities)
-    datasets, weights = load_datasets(
-        [DatasetSpec(args.data)], tuple(m for m in mods if m not in opt)
-    )
+    datasets, weights = load_datasets([DatasetSpec(args.data)], required_modalities(model))
     n = args.batch * (args.steps + 1)
-    ds = build_pair_dataset(
-        cfg.data,
-        datasets,
-        weights,
-        CropGeometry.from_model(model),
-        mods,
-        cfg.model.encoding,
-        n,
-        seed=0,
-        optional=opt,
-    )
+    ds = model_pair_dataset(cfg.data, model, cfg.model.encoding, datasets, weights, n, seed=0)
     items = [ds[i] for i in range(n)]
     batches = [default_collate(items[i : i + args.batch]) for i in range(0, n, args.batch)]
     trainers: dict[str, tuple[Trainer, list[float]]] = {}

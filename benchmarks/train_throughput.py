@@ -39,7 +39,12 @@ def _measure(path: str, args: argparse.Namespace, queue: Any) -> None:
 
     from tirdtrack.config import load_config
     from tirdtrack.config.schema import DatasetSpec
-    from tirdtrack.data import CropGeometry, build_pair_dataset, load_datasets, synthetic_dataset
+    from tirdtrack.data import (
+        load_datasets,
+        model_pair_dataset,
+        required_modalities,
+        synthetic_dataset,
+    )
     from tirdtrack.models import build_model
     from tirdtrack.train.trainer import Trainer
 
@@ -57,25 +62,12 @@ def _measure(path: str, args: argparse.Namespace, queue: Any) -> None:
     cfg = load_config(path, over)
     torch.manual_seed(0)
     model = build_model(cfg.model)
-    mods = tuple(model.modalities)
-    optional = tuple(getattr(model, "optional_modalities", ()))
     if args.data:
-        required = tuple(m for m in mods if m not in optional)
-        datasets, weights = load_datasets([DatasetSpec(args.data)], required)
+        datasets, weights = load_datasets([DatasetSpec(args.data)], required_modalities(model))
     else:
         datasets, weights = [synthetic_dataset(6, n_frames=120, width=256, height=192)], [1.0]
     n = args.batch * args.steps
-    ds = build_pair_dataset(
-        cfg.data,
-        datasets,
-        weights,
-        CropGeometry.from_model(model),
-        mods,
-        cfg.model.encoding,
-        n,
-        seed=0,
-        optional=optional,
-    )
+    ds = model_pair_dataset(cfg.data, model, cfg.model.encoding, datasets, weights, n, seed=0)
     t0 = time.perf_counter()
     items = [ds[i] for i in range(n)]
     data_sps = n / (time.perf_counter() - t0)

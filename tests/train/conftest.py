@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from tirdtrack.config.schema import DatasetSpec
-from tirdtrack.data import synthetic_dataset
+from tirdtrack.data import PairDataset, model_pair_dataset, synthetic_dataset
 from tirdtrack.io import write_dataset_list, write_sequence
 
 #: --set overrides that shrink any experiment config to a model that trains in milliseconds.
@@ -54,6 +54,13 @@ def write_synthetic(spec: DatasetSpec, out_dir: Path) -> None:
             rgb=(s.load("rgb", i) for i in idx),
         )
     write_dataset_list(out_dir, [s.name for s in seqs])
+
+
+def synthetic_pairs(cfg, model, n: int = 4, seed: int = 1, train: bool = True) -> PairDataset:  # type: ignore[no-untyped-def]
+    """``n`` pairs for ``model`` (its geometry and modalities) from two small synthetic sequences
+    (96x72, 12 frames), the experiment ``cfg``'s data settings and encoding."""
+    seqs = synthetic_dataset(2, n_frames=12, width=96, height=72)
+    return model_pair_dataset(cfg.data, model, cfg.model.encoding, [seqs], [1.0], n, seed, train)
 
 
 @pytest.fixture(autouse=True)

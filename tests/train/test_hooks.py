@@ -29,6 +29,8 @@ from tirdtrack.train.hooks import (
 )
 from tirdtrack.train.runtime import DistInfo
 
+from .conftest import synthetic_pairs
+
 CONFIGS = Path(__file__).resolve().parents[2] / "configs" / "train"
 
 
@@ -288,7 +290,6 @@ def test_tracker_validation_keeps_the_first_sequences_and_its_schedule(tmp_path:
 
 
 def _tiny_trainer(tmp_path: Path, tiny: tuple[str, ...], *over: str, hooks=None):  # type: ignore[no-untyped-def]
-    from tirdtrack.data import CropGeometry, build_pair_dataset, synthetic_dataset
     from tirdtrack.models import build_model
     from tirdtrack.train import Trainer
 
@@ -298,18 +299,7 @@ def _tiny_trainer(tmp_path: Path, tiny: tuple[str, ...], *over: str, hooks=None)
     )
     torch.manual_seed(0)
     model = build_model(cfg.model)
-    seqs = synthetic_dataset(2, n_frames=12, width=96, height=72)
-    ds = build_pair_dataset(
-        cfg.data,
-        [seqs],
-        [1.0],
-        CropGeometry.from_model(model),
-        ("tir",),
-        cfg.model.encoding,
-        4,
-        seed=1,
-        train=True,
-    )
+    ds = synthetic_pairs(cfg, model, 4, seed=1, train=True)
     run = tmp_path / "run"
     run.mkdir(parents=True)
     return Trainer(cfg, model, ds, None, run, torch.device("cpu"), hooks=hooks)

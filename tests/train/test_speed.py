@@ -14,27 +14,17 @@ import torch
 from torch.utils.data import default_collate
 
 from tirdtrack.config import load_config
-from tirdtrack.data import CropGeometry, build_pair_dataset, synthetic_dataset
 from tirdtrack.models import build_model
 from tirdtrack.train import Trainer
 from tirdtrack.train.runtime import to_channels_last
+
+from .conftest import synthetic_pairs
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs" / "train"
 
 
 def _batch(cfg, model, n: int = 4, seed: int = 1):  # type: ignore[no-untyped-def]
-    seqs = synthetic_dataset(2, n_frames=12, width=96, height=72)
-    ds = build_pair_dataset(
-        cfg.data,
-        [seqs],
-        [1.0],
-        CropGeometry.from_model(model),
-        tuple(model.modalities),
-        cfg.model.encoding,
-        n,
-        seed=seed,
-        optional=tuple(model.optional_modalities),
-    )
+    ds = synthetic_pairs(cfg, model, n, seed)
     return ds, default_collate([ds[i] for i in range(n)])
 
 

@@ -12,6 +12,8 @@ from tirdtrack.config import load_config
 from tirdtrack.models.checkpoint import read_checkpoint
 from tirdtrack.train import latest_checkpoint, make_run_dir, parse_init, train
 
+from .conftest import synthetic_pairs
+
 CONFIGS = Path(__file__).resolve().parents[2] / "configs" / "train"
 STAGES = sorted(p.name for p in CONFIGS.glob("*.yaml") if not p.name.startswith("base_"))
 
@@ -223,7 +225,6 @@ def test_overfits_one_batch(tiny) -> None:  # type: ignore[no-untyped-def]
     # the whole chain (crops, targets, objective, groups, clipping) must carry a learning signal:
     # a tiny model repeatedly shown one batch moves from no overlap towards the targets (the
     # tiny sizes learn slowly; the real fast model reaches IoU ~0.68 in 40 steps, docs/training.md)
-    from tirdtrack.data import CropGeometry, build_pair_dataset, synthetic_dataset
     from tirdtrack.models import build_model
     from tirdtrack.train import Trainer
 
@@ -240,18 +241,7 @@ def test_overfits_one_batch(tiny) -> None:  # type: ignore[no-untyped-def]
     )
     torch.manual_seed(0)
     model = build_model(cfg.model)
-    seqs = synthetic_dataset(2, n_frames=12, width=96, height=72)
-    ds = build_pair_dataset(
-        cfg.data,
-        [seqs],
-        [1.0],
-        CropGeometry.from_model(model),
-        ("tir",),
-        cfg.model.encoding,
-        4,
-        seed=1,
-        train=False,
-    )
+    ds = synthetic_pairs(cfg, model, 4, seed=1, train=False)
     from torch.utils.data import default_collate
 
     batch = default_collate([ds[i] for i in range(4)])

@@ -5,7 +5,7 @@ deterministic (seed, epoch, index) pair dataset; ``build_loader`` shards it over
 """
 
 from .augment import augment_depth, augment_rgb, augment_tir, flip_box_xywh_norm
-from .build import build_pair_dataset
+from .build import build_pair_dataset, model_pair_dataset, required_modalities
 from .loader import ShardSampler, build_loader
 from .pairs import CropGeometry, PairDataset, SampleRejectedError
 from .sampler import PairSampler, SampleSpec, sample_rng
@@ -27,7 +27,9 @@ __all__ = [
     "build_pair_dataset",
     "flip_box_xywh_norm",
     "load_datasets",
+    "model_pair_dataset",
     "open_dataset",
+    "required_modalities",
     "sample_rng",
     "synthetic_dataset",
     "synthetic_sequence",

@@ -160,8 +160,7 @@ def train(
         until_epoch: stop after this epoch (to split a run; the schedule still spans
             ``train.epochs``).
     """
-    from tirdtrack.data.build import build_pair_dataset
-    from tirdtrack.data.pairs import CropGeometry
+    from tirdtrack.data.build import model_pair_dataset, required_modalities
     from tirdtrack.data.sources import load_datasets
     from tirdtrack.models import build_model
 
@@ -188,45 +187,38 @@ def train(
     model = build_model(cfg.model)
     if init is not None and resume is None:
         init_summary = apply_init(model, init, cfg.train.init_parts, cfg.train.init_streams)
-    geometry = CropGeometry.from_model(model)
-    modalities = tuple(model.modalities)
-    optional = tuple(getattr(model, "optional_modalities", ()))
     # sequences may lack the optional modalities (thermal-only real video for TIR-D)
-    required = tuple(m for m in modalities if m not in optional)
+    required = required_modalities(model)
     base = Path(base_dir) if base_dir is not None else None
     if info.distributed and not info.is_main:
         dist.barrier()  # rank 0 fills missing simulator caches first; the others then read them
     datasets, weights = load_datasets(cfg.data.train, required, base, sim_generator)
     negative = 0.5 if cfg.train.stage == "score" and cfg.data.negative_prob == 0 else None
-    train_set = build_pair_dataset(
+    train_set = model_pair_dataset(
         cfg.data,
+        model,
+        cfg.model.encoding,
         datasets,
         weights,
-        geometry,
-        modalities,
-        cfg.model.encoding,
         cfg.train.samples_per_epoch,
         cfg.train.seed,
         train=True,
         negative_prob=negative,
-        optional=optional,
     )
     val_set = None
     val_sequences: list = []
     if cfg.data.val:
         vd, vw = load_datasets(cfg.data.val, required, base, sim_generator)
-        val_set = build_pair_dataset(
+        val_set = model_pair_dataset(
             cfg.data,
+            model,
+            cfg.model.encoding,
             vd,
             vw,
-            geometry,
-            modalities,
-            cfg.model.encoding,
             cfg.train.val_samples,
             cfg.train.seed + 1,
             train=False,
             negative_prob=negative,
-            optional=optional,
         )
         val_sequences = [s for d in vd for s in d]
     if info.distributed and info.is_main:
