@@ -76,6 +76,7 @@ def run_demo(
     from tirdtrack.eval.video import VideoTrack, write_video
     from tirdtrack.io.dataset import open_sequence, write_dataset_list
     from tirdtrack.io.results import read_results
+    from tirdtrack.sim.parallel import available_workers
     from tirdtrack.sim.writer import simulate_sequence
     from tirdtrack.track.registry import TrackerSpec
     from tirdtrack.track.runner import run_dataset
@@ -94,7 +95,9 @@ def run_demo(
     t0 = time.perf_counter()
     name = f"{scenario}_{seed}"
     dataset = out / "dataset"
-    seq_dir = simulate_sequence(dataset / name, scenario, seed, n_frames, name=name)
+    seq_dir = simulate_sequence(
+        dataset / name, scenario, seed, n_frames, name=name, workers=available_workers()
+    )
     write_dataset_list(dataset, [name])
     seq = open_sequence(seq_dir)
     seconds["simulate"] = time.perf_counter() - t0

@@ -376,3 +376,31 @@ def test_groundtruth_that_is_a_folder_or_a_symlink_loop(tiny_sequence: Make) -> 
     gt.symlink_to(gt)
     with pytest.raises(DatasetError, match=r"groundtruth\.txt: cannot open file: Too many levels"):
         read_sequence(p)
+
+
+def test_sequence_writer_frames_in_any_order_then_finish(tmp_path: Path) -> None:
+    """Frames written out of order (as parallel workers do) read back like write_sequence's;
+    finish refuses a sequence with a frame missing and writes no meta.json."""
+    from tirdtrack.io.sequence_folder import SequenceWriter
+
+    meta = tiny_meta()
+    n = meta.n_frames
+    w = SequenceWriter(tmp_path / "s", meta, ("tir",))
+    frames = [np.full((meta.height, meta.width), 100 * (i + 1), np.uint16) for i in range(n)]
+    for i in range(n - 1, -1, -1):
+        if i == 1:
+            continue
+        w.write_frame("tir", i, frames[i])
+    gt = np.array([[1.0, 2.0, 3.0, 4.0]] * n)
+    with pytest.raises(ValueError, match="tir frame 1 was never written"):
+        w.finish(gt)
+    assert not (tmp_path / "s" / "meta.json").exists()
+    with pytest.raises(ValueError, match=f"frame {n} outside"):
+        w.write_frame("tir", n, frames[0])
+    with pytest.raises(ValueError, match="depth is not a declared modality"):
+        w.write_frame("depth", 0, np.zeros((meta.height, meta.width), np.float32))
+    w.write_frame("tir", 1, frames[1])
+    w.finish(gt)
+    seq = read_sequence(tmp_path / "s", check_all_frames=True)
+    for i in range(n):
+        np.testing.assert_array_equal(seq.frame(i).tir, frames[i])

@@ -121,3 +121,26 @@ def test_batched_body_matches_per_part_casting() -> None:
     assert (a.ids >= 0).sum() > 200  # the camera at z = 0 sees the legs and hips
     np.testing.assert_array_equal(a.ids, b.ids)
     np.testing.assert_allclose(a.t, b.t, rtol=1e-5)
+
+
+@pytest.mark.parametrize("batch_max", [0, 10**9])
+def test_cast_body_is_cast_into_bit_for_bit(monkeypatch, batch_max: int) -> None:
+    """Both paths of cast_body (all parts at once, and part by part for large bodies) give
+    exactly cast_into's buffer, on top of a buffer that already holds something (a wall that
+    cuts through the body, so ties and partial cover are exercised)."""
+    import tirdtrack.sim.raycast as rc
+    from tirdtrack.sim.people import Person, PersonSpec, Trajectory
+
+    monkeypatch.setattr(rc, "BODY_BATCH_MAX_RAYS", batch_max)
+    grid = _pinhole_grid(96, 128, 80.0)
+    wall = [AABB((3.3, -5.0, -2.0), (3.35, 5.0, 0.1))]
+    for t_s in (0.1, 0.7, 1.3):
+        person = Person(PersonSpec(), Trajectory(np.array([[0.0, 3.0, 0.2], [2.0, 4.0, -0.3]])))
+        prims, _ = person.primitives(t_s)
+        ids = list(range(100, 100 + len(prims)))
+        start = cast_into(HitBuffer.empty(grid.shape), grid, wall, [7])
+        a = cast_into(start.copy(), grid, prims, ids)
+        b = rc.cast_body(start.copy(), grid, prims, ids)
+        assert (a.ids >= 100).sum() > 100
+        np.testing.assert_array_equal(a.ids, b.ids)
+        np.testing.assert_array_equal(a.t, b.t)

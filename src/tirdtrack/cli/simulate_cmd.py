@@ -67,6 +67,14 @@ def add_parser(
         "thermal/<t_ns>.png (16-bit; thermal_agc/ 8-bit), lidar/<stamp_ns>.npy full sweeps "
         "(x,y,z,intensity,ring,time,t_ns,label), calibration.yaml",
     )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="processes rendering the frames (default: the CPUs this process may use, at most "
+        "4); the files are byte-identical for any N",
+    )
     return p
 
 
@@ -80,7 +88,12 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.out is None:
         raise ValueError("simulate: --out DIR is required")
+    from tirdtrack.sim.parallel import available_workers
     from tirdtrack.sim.writer import simulate_sequence, simulate_suite
+
+    workers = available_workers() if args.workers is None else args.workers
+    if workers < 1:
+        raise ValueError(f"simulate: --workers must be >= 1, got {workers}")
 
     if args.suite:
         paths = simulate_suite(
@@ -92,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
             rgb=args.rgb,
             raw=args.raw,
             tir=args.tir,
+            workers=workers,
         )
         sys.stdout.write(f"wrote {len(paths)} sequences and {args.out / 'list.txt'}\n")
         return 0
@@ -100,7 +114,14 @@ def run(args: argparse.Namespace) -> int:
             f"simulate: unknown scenario {args.scenario!r}; expected one of {', '.join(SCENARIOS)}"
         )
     path = simulate_sequence(
-        args.out, args.scenario, args.seed, args.frames, rgb=args.rgb, raw=args.raw, tir=args.tir
+        args.out,
+        args.scenario,
+        args.seed,
+        args.frames,
+        rgb=args.rgb,
+        raw=args.raw,
+        tir=args.tir,
+        workers=workers,
     )
     sys.stdout.write(f"wrote {path}\n")
     return 0

@@ -156,6 +156,7 @@ def simulate_cache(spec: DatasetSpec, out_dir: Path) -> None:
     from tqdm import tqdm
 
     from tirdtrack.io.dataset import write_dataset_list
+    from tirdtrack.sim.parallel import available_workers
     from tirdtrack.sim.scenarios import suite_plan
     from tirdtrack.sim.writer import simulate_sequence
 
@@ -178,6 +179,7 @@ def simulate_cache(spec: DatasetSpec, out_dir: Path) -> None:
             tir=spec.sim_tir,
             name=name,
             extra_tags=(spec.sim_suite,),
+            workers=available_workers(),
         )
         names.append(name)
     write_dataset_list(partial, names)

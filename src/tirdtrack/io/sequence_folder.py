@@ -41,6 +41,7 @@ from .npyfile import read_npz_checked
 # depth_to_metres is core.depth's (the one metres <-> millimetres conversion), re-exported.
 __all__ = [
     "GROUNDTRUTH_FILE",
+    "SequenceWriter",
     "depth_to_metres",
     "frame_name",
     "read_groundtruth",
@@ -235,19 +236,28 @@ def write_sequence(
         ValueError: a frame of the wrong shape/dtype, a frame count other than ``meta.n_frames``,
             depth beyond what uint16 holds, invalid boxes, or an existing sequence at ``out_dir``.
     """
-    out = Path(out_dir)
-    if (out / META_FILE).exists():
-        raise ValueError(f"{out}: already holds a sequence ({META_FILE} exists); not overwriting")
-    n = meta.n_frames
     streams = {"tir": tir, "depth": depth_m, "rgb": rgb}
     modalities = tuple(m for m in MODALITIES if streams[m] is not None)
-    if not modalities:
-        raise ValueError(f"write_sequence {meta.name}: no modality given (tir, depth_m or rgb)")
-    if (tir is None) != (meta.tir is None):
-        raise ValueError(
-            f"write_sequence {meta.name}: meta.tir is {meta.tir} but tir frames "
-            f"{'were not' if tir is None else 'were'} given; they must agree"
-        )
+    gt, arrays = _check_annotations(meta, gt_xywh, per_frame)
+    writer = SequenceWriter(out_dir, meta, modalities, png_compression=png_compression)
+    n = meta.n_frames
+    for m in modalities:
+        count = 0
+        for i, frame in enumerate(streams[m] or ()):
+            if i >= n:
+                raise ValueError(f"write_sequence {meta.name}: more than {n} {m} frames given")
+            writer.write_frame(m, i, frame)
+            count += 1
+        if count != n:
+            raise ValueError(f"write_sequence {meta.name}: {count} {m} frames given for {n} frames")
+    return writer.finish(gt, arrays)
+
+
+def _check_annotations(
+    meta: SequenceMeta, gt_xywh: np.ndarray, per_frame: Mapping[str, np.ndarray] | None
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The ground truth as ``(N, 4)`` float64 and the per-frame arrays, or a ValueError."""
+    n = meta.n_frames
     gt = np.asarray(gt_xywh, dtype=np.float64)
     if gt.shape != (n, 4):
         raise ValueError(
@@ -265,46 +275,104 @@ def write_sequence(
                 f"write_sequence {meta.name}: per-frame '{k}' must be a numeric array with first "
                 f"axis {n}, got shape {v.shape} dtype {v.dtype}"
             )
-    for m in modalities:
-        # Frames left by an earlier, aborted write would be mixed into this one: refuse.
-        if (out / m).is_dir() and any(_FRAME_RE.match(e.name) for e in os.scandir(out / m)):
+    return gt, arrays
+
+
+class SequenceWriter:
+    """A sequence folder written frame by frame, in any order, then finished.
+
+    :func:`write_sequence` is this with the frames given in order. Writers that produce frames
+    in several processes (the simulator's ``--workers``) make one writer before forking: each
+    process calls :meth:`write_frame` for its frames (every file is written atomically, and
+    nothing else is shared), and the parent calls :meth:`finish`, which checks that every frame
+    of every modality is on disk and writes ``groundtruth.txt``, ``per_frame.npz`` and, last,
+    ``meta.json`` — a folder without it is recognisably an unfinished write.
+    """
+
+    def __init__(
+        self,
+        out_dir: str | Path,
+        meta: SequenceMeta,
+        modalities: tuple[str, ...],
+        *,
+        png_compression: int = 1,
+    ) -> None:
+        out = Path(out_dir)
+        if (out / META_FILE).exists():
             raise ValueError(
-                f"{out / m}: already holds frame files (an unfinished earlier write?); "
-                "remove the folder first"
+                f"{out}: already holds a sequence ({META_FILE} exists); not overwriting"
             )
-    out.mkdir(parents=True, exist_ok=True)
-    write_groundtruth(out / GROUNDTRUTH_FILE, gt)
-    tir_bits = 16 if meta.tir is None else meta.tir.bit_depth
-    tir_dtype = np.dtype(np.uint8 if tir_bits == 8 else np.uint16)
-    for m in modalities:
-        folder = out / m
-        folder.mkdir(exist_ok=True)
-        count = 0
-        for i, frame in enumerate(streams[m] or ()):
-            if i >= n:
-                raise ValueError(f"write_sequence {meta.name}: more than {n} {m} frames given")
-            arr = np.asarray(frame)
-            _check_frame(arr, m, i, meta)
-            if m == "tir" and arr.dtype != tir_dtype:
+        if not modalities:
+            raise ValueError(f"write_sequence {meta.name}: no modality given (tir, depth_m or rgb)")
+        unknown = [m for m in modalities if m not in MODALITIES]
+        if unknown:
+            raise ValueError(f"write_sequence {meta.name}: unknown modality {unknown[0]!r}")
+        if ("tir" not in modalities) != (meta.tir is None):
+            raise ValueError(
+                f"write_sequence {meta.name}: meta.tir is {meta.tir} but tir frames "
+                f"{'were not' if 'tir' not in modalities else 'were'} given; they must agree"
+            )
+        for m in modalities:
+            # Frames left by an earlier, aborted write would be mixed into this one: refuse.
+            if (out / m).is_dir() and any(_FRAME_RE.match(e.name) for e in os.scandir(out / m)):
                 raise ValueError(
-                    f"write_sequence {meta.name}: tir frame {i} is {arr.dtype}, meta declares "
-                    f"{tir_bits}-bit ({tir_dtype.name})"
+                    f"{out / m}: already holds frame files (an unfinished earlier write?); "
+                    "remove the folder first"
                 )
-            if m == "rgb" and arr.dtype != np.uint8:
+        self.out, self.meta = out, meta
+        self.modalities = tuple(m for m in MODALITIES if m in modalities)
+        self.png_compression = png_compression
+        tir_bits = 16 if meta.tir is None else meta.tir.bit_depth
+        self._tir_dtype = np.dtype(np.uint8 if tir_bits == 8 else np.uint16)
+        for m in self.modalities:
+            (out / m).mkdir(parents=True, exist_ok=True)
+
+    def write_frame(self, modality: str, index: int, frame: np.ndarray) -> None:
+        """Check frame ``index`` of ``modality`` against the metadata and write it (atomic)."""
+        meta = self.meta
+        if modality not in self.modalities:
+            raise ValueError(f"write_sequence {meta.name}: {modality} is not a declared modality")
+        if not 0 <= index < meta.n_frames:
+            raise ValueError(
+                f"write_sequence {meta.name}: {modality} frame {index} outside "
+                f"0..{meta.n_frames - 1}"
+            )
+        arr = np.asarray(frame)
+        _check_frame(arr, modality, index, meta)
+        if modality == "tir" and arr.dtype != self._tir_dtype:
+            bits = 8 if self._tir_dtype == np.uint8 else 16
+            raise ValueError(
+                f"write_sequence {meta.name}: tir frame {index} is {arr.dtype}, meta declares "
+                f"{bits}-bit ({self._tir_dtype.name})"
+            )
+        if modality == "rgb" and arr.dtype != np.uint8:
+            raise ValueError(
+                f"write_sequence {meta.name}: rgb frame {index} is {arr.dtype}, not uint8"
+            )
+        if modality == "depth":
+            arr = _encode_depth(arr, index, meta)
+        write_image(self.out / modality / frame_name(index), arr, self.png_compression)
+
+    def finish(
+        self, gt_xywh: np.ndarray, per_frame: Mapping[str, np.ndarray] | None = None
+    ) -> Path:
+        """Check that every frame was written, then write the annotations and ``meta.json``."""
+        meta = self.meta
+        gt, arrays = _check_annotations(meta, gt_xywh, per_frame)
+        for m in self.modalities:
+            with os.scandir(self.out / m) as it:
+                present = {e.name for e in it if _FRAME_RE.match(e.name)}
+            missing = [i for i in range(meta.n_frames) if frame_name(i) not in present]
+            if missing:
                 raise ValueError(
-                    f"write_sequence {meta.name}: rgb frame {i} is {arr.dtype}, not uint8"
+                    f"write_sequence {meta.name}: {m} frame {missing[0]} was never written"
+                    f" ({len(missing)} of {meta.n_frames} missing)"
                 )
-            if m == "depth":
-                arr = _encode_depth(arr, i, meta)
-            write_image(folder / frame_name(i), arr, png_compression)
-            count += 1
-        if count != n:
-            raise ValueError(f"write_sequence {meta.name}: {count} {m} frames given for {n} frames")
-    if arrays:
-        atomic_write(out / PER_FRAME_FILE, lambda f: np.savez(f, **arrays))  # type: ignore[arg-type]
-    # meta.json last: a folder without it is recognisably an unfinished write.
-    write_meta(out / META_FILE, meta, modalities, tuple(arrays))
-    return out
+        write_groundtruth(self.out / GROUNDTRUTH_FILE, gt)
+        if arrays:
+            atomic_write(self.out / PER_FRAME_FILE, lambda f: np.savez(f, **arrays))  # type: ignore[arg-type]
+        write_meta(self.out / META_FILE, meta, self.modalities, tuple(arrays))
+        return self.out
 
 
 # -- reading -----------------------------------------------------------------------------------

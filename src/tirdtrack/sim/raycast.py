@@ -29,6 +29,7 @@ __all__ = [
     "Primitive",
     "RayGrid",
     "RoomShell",
+    "cast_body",
     "cast_into",
 ]
 
@@ -469,4 +470,60 @@ def cast_batched(
     m = best_t.reshape(shape) < sub_t
     sub_t[m] = best_t.reshape(shape)[m]
     buf.ids[r0:r1, c0:c1][m] = best_id.reshape(shape)[m]
+    return buf
+
+
+#: largest body rectangle (rays) that :func:`cast_body` tests all parts on at once; beyond it
+#: (a person close to the camera) the per-part rectangles of :func:`cast_into` hold far fewer
+#: rays than ``parts × rectangle`` and the part-by-part test is faster
+BODY_BATCH_MAX_RAYS = 2500
+
+
+def cast_body(
+    buf: HitBuffer, grid: RayGrid, prims: list[Capsule | Ellipsoid], ids: list[int]
+) -> HitBuffer:
+    """Exactly :func:`cast_into` for one articulated body, faster where the body is small.
+
+    All parts are tested together on the body's rectangle when it holds at most
+    :data:`BODY_BATCH_MAX_RAYS` rays (a few dozen array operations instead of a few dozen per
+    part: numpy's per-call cost dominates on the few hundred rays of a limb). The result is
+    the same buffer, bit for bit: the per-part tests do the same float32 operations ray by ray,
+    each part only counts inside its own culling rectangle, and the earliest part wins a tie,
+    as it does when the parts are z-buffered one after the other.
+    """
+    if not prims:
+        return buf
+    bb = [p.bounds() for p in prims]
+    lo, hi = np.array([b[0] for b in bb]), np.array([b[1] for b in bb])
+    rects = grid.rects(lo, hi)
+    live = rects[:, 0] < rects[:, 1]
+    if not live.any():
+        return buf
+    r0, c0 = rects[live, 0].min(), rects[live, 2].min()
+    r1, c1 = rects[live, 1].max(), rects[live, 3].max()
+    n = int((r1 - r0) * (c1 - c0))
+    if n > BODY_BATCH_MAX_RAYS:
+        return cast_into(buf, grid, prims, ids, bounds=(lo, hi))
+    r0, r1, c0, c1 = int(r0), int(r1), int(c0), int(c1)
+    ox, oy, oz, dx, dy, dz = (
+        np.ravel(v)[None] if np.ndim(v) else v for v in grid.view((r0, r1, c0, c1))
+    )
+    t = np.full((len(prims), n), np.inf, np.float32)
+    for cls, fn in ((Capsule, _capsules_t), (Ellipsoid, _ellipsoids_t)):
+        sel = [k for k, p in enumerate(prims) if isinstance(p, cls) and live[k]]
+        if sel:
+            t[sel] = fn([prims[k] for k in sel], ox, oy, oz, dx, dy, dz)
+    # Each part counts only inside its own rectangle (as in cast_into).
+    rr = np.repeat(np.arange(r0, r1), c1 - c0)
+    cc = np.tile(np.arange(c0, c1), r1 - r0)
+    inside = (
+        (rr >= rects[:, :1]) & (rr < rects[:, 1:2]) & (cc >= rects[:, 2:3]) & (cc < rects[:, 3:4])
+    )
+    t[~inside] = np.inf
+    k = np.argmin(t, axis=0)  # the first of equal distances: the earliest part
+    tk = t[k, np.arange(n)].reshape(r1 - r0, c1 - c0)
+    sub_t = buf.t[r0:r1, c0:c1]
+    m = tk < sub_t
+    sub_t[m] = tk[m]
+    buf.ids[r0:r1, c0:c1][m] = np.asarray(ids, np.int32)[k.reshape(tk.shape)][m]
     return buf

@@ -38,7 +38,7 @@ from tirdtrack.io.pointcloud import PointCloud
 from .lidar import N_SECTORS, POINT_DTYPE, SECTOR_DEG, Vlp16
 from .people import HEAD, N_PARTS
 from .radiometry import AgcState, ThermalSensor, radiance_to_temp_c, scene_radiance
-from .raycast import Capsule, Ellipsoid, HitBuffer, RayGrid, cast_batched, cast_into
+from .raycast import Capsule, Ellipsoid, HitBuffer, RayGrid, cast_batched, cast_body, cast_into
 from .scenarios import ScenarioSpec
 from .scene import value_noise
 
@@ -383,10 +383,10 @@ class Simulator:
         # the bystanders are then z-buffered on top of a copy.
         alone = HitBuffer.empty(grid.shape)
         if posed:
-            cast_into(alone, grid, posed[0][0], [PERSON_ID0 + j for j in range(N_PARTS)])
+            cast_body(alone, grid, posed[0][0], [PERSON_ID0 + j for j in range(N_PARTS)])
         both = alone.copy()
         for k in range(1, len(posed)):
-            cast_into(both, grid, posed[k][0], [PERSON_ID0 + 100 * k + j for j in range(N_PARTS)])
+            cast_body(both, grid, posed[k][0], [PERSON_ID0 + 100 * k + j for j in range(N_PARTS)])
         front = both.t < static.t
         # Everything below works on the people's pixels only (flat indices): a few thousand
         # pixels instead of the whole image, for every array operation.
@@ -504,7 +504,7 @@ class Simulator:
                 else Ellipsoid((p.center[0], p.center[1], -p.center[2]), p.R, p.semi_axes)
                 for p in prims
             ]
-            cast_into(mirror, grid, flipped, [PERSON_ID0 + 100 * k + j for j in range(N_PARTS)])
+            cast_body(mirror, grid, flipped, [PERSON_ID0 + 100 * k + j for j in range(N_PARTS)])
         m = (static.ids == _FLOOR_ID) & ~front & (mirror.ids >= 0)
         if m.any():
             L_people = self._people_L[mirror.ids[m] - PERSON_ID0]
@@ -754,9 +754,16 @@ class Simulator:
         f.lidar_dt_ns = synced.dt_ns
         return f
 
-    def frames(self, n_frames: int) -> Iterator[SimFrame]:
-        """Frames ``0..n_frames-1`` in order (the LiDAR is cast once per sweep)."""
-        for i, sp in zip(range(n_frames), self.synced(list(range(n_frames))), strict=True):
+    def frames(self, n_frames: int, start: int = 0) -> Iterator[SimFrame]:
+        """Frames ``start..n_frames-1`` in order (the LiDAR is cast once per sweep).
+
+        A later ``start`` gives the same frames as the whole run (the sweeps around ``start``
+        are cast again), so chunks of a sequence can be rendered apart (``sim.parallel``).
+        """
+        idx = list(range(start, n_frames))
+        if not idx:
+            return
+        for i, sp in zip(idx, self.synced(idx), strict=True):
             yield self.frame(i, sp)
 
     def sweeps(self, n_frames: int) -> Iterator[tuple[int, np.ndarray]]:

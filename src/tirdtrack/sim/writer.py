@@ -35,13 +35,14 @@ from tirdtrack.core.depth import DEPTH_SCALE_M, depth_to_raw
 from tirdtrack.core.sequence import SequenceMeta, TirEncoding
 from tirdtrack.io.calibration import Calibration, save_calibration
 from tirdtrack.io.images import write_image
-from tirdtrack.io.sequence_folder import frame_name, write_sequence
+from tirdtrack.io.sequence_folder import SequenceWriter, frame_name
 from tirdtrack.sim import SIM_VERSION
 
 from .lidar import POINT_DTYPE, RAW_POINT_DTYPE
-from .radiometry import tir_encoding
+from .parallel import map_frames
+from .radiometry import AgcState, tir_encoding
 from .scenarios import build_scenario, suite_plan
-from .simulator import PERSON_ID0, Rig, Simulator
+from .simulator import PERSON_ID0, Rig, SimFrame, Simulator
 
 __all__ = ["DEPTH_TRUE_DIR", "simulate_sequence", "simulate_suite"]
 
@@ -86,6 +87,7 @@ def simulate_sequence(
     name: str | None = None,
     extra_tags: tuple[str, ...] = (),
     tir: str = "raw",
+    workers: int = 1,
 ) -> Path:
     """Simulate one sequence of ``scenario`` and write it to ``out_dir``.
 
@@ -101,6 +103,8 @@ def simulate_sequence(
         extra_tags: tags added to the scenario's (a suite adds its own name).
         tir: ``raw`` (default: 16-bit radiometric counts, centikelvin) or ``agc`` (the camera's
             8-bit AGC video in ``tir/``, as real cores and the public thermal benchmarks give).
+        workers: processes rendering the frames (:func:`~.parallel.map_frames`); the files are
+            byte-identical for any number.
 
     Returns:
         The sequence folder.
@@ -117,51 +121,106 @@ def simulate_sequence(
     rig = rig or Rig()
     spec = build_scenario(scenario, seed, n_frames / rig.fps)
     agc8 = tir == "agc"
-    sim = Simulator(spec, rig, seed, rgb, agc=raw or agc8)
+    # The AGC adapts from frame to frame, so it runs here, in frame order, and not in the
+    # simulator (whose frames may be rendered by several workers, each a chunk of the sequence).
+    sim = Simulator(spec, rig, seed, rgb, agc=False)
     requested = rig.to_dict()  # the rig asked for: what a resumed suite compares against
     rig = sim.rig  # with the scenario's camera applied: what meta.json records
-    H, W = rig.height, rig.width
-    tir_frames = np.empty((n_frames, H, W), np.uint8 if agc8 else np.uint16)
-    # Depth is held as the uint16 millimetres it is stored as (half the memory of float32);
-    # metres are handed to write_sequence frame by frame and round-trip exactly.
-    depth_mm = np.empty((n_frames, H, W), np.uint16)
-    rgbs = np.empty((n_frames, H, W, 3), np.uint8) if rgb else None
+    agc = AgcState(**rig.agc) if raw or agc8 else None
     gt = np.full((n_frames, 4), np.nan)
     vis_frac = np.zeros(n_frames, np.float32)
     vis_px = np.zeros(n_frames, np.int32)
     xyz = np.full((n_frames, 3), np.nan, np.float32)
     n_others = max(len(spec.scene.people) - 1, 0)
     others = np.full((n_frames, n_others, 4), np.nan, np.float32)
-    t_ns = []
+    t_ns = [sim.frame_t_ns(i) for i in range(n_frames)]
+    meta = _sequence_meta(
+        out, name, scenario, seed, n_frames, rgb, raw, tir, spec, sim, requested, t_ns, extra_tags
+    )
     (out / DEPTH_TRUE_DIR).mkdir(parents=True, exist_ok=True)
     if raw:
         for sub in ("thermal", "thermal_agc", "lidar"):
             (out / "raw" / sub).mkdir(parents=True, exist_ok=True)
-    for f in sim.frames(n_frames):
+    # The project's own writer, so the sequence is validated and laid out like any other; the
+    # frames are written by whoever renders them, the annotations and meta.json at the end.
+    writer = SequenceWriter(out, meta, ("tir", "depth", "rgb") if rgb else ("tir", "depth"))
+
+    def job(f: SimFrame) -> tuple:
         i = f.index
-        tir_frames[i], gt[i] = (f.agc if agc8 else f.tir), f.box_xywh
-        depth_mm[i] = depth_to_raw(f.depth_m)
-        vis_frac[i], vis_px[i], xyz[i] = f.visible_fraction, f.visible_px, f.target_xyz_cam
-        if n_others:
-            others[i] = others_boxes(f.ids, n_others)
-        if rgbs is not None:
-            rgbs[i] = f.rgb
-        t_ns.append(f.t_ns)
+        if not agc8:
+            writer.write_frame("tir", i, f.tir)
+        # Depth goes through the uint16 millimetres it is stored as (exact round trip).
+        writer.write_frame("depth", i, depth_to_raw(f.depth_m) * DEPTH_SCALE_M)
+        if rgb:
+            writer.write_frame("rgb", i, f.rgb)
         true_mm = depth_to_raw(f.depth_true_m, saturate=True)  # far outdoor walls saturate
         write_image(out / DEPTH_TRUE_DIR / frame_name(i), true_mm)
         if raw:
             # Log layout: file stems are timestamps in ns (what `tirdtrack convert` reads).
             write_image(out / "raw" / "thermal" / f"{f.t_ns}.png", f.tir)
-            write_image(out / "raw" / "thermal_agc" / f"{f.t_ns}.png", f.agc)
+        boxes = others_boxes(f.ids, n_others) if n_others else None
+        counts = f.tir if agc is not None else None
+        return i, f.box_xywh, f.visible_fraction, f.visible_px, f.target_xyz_cam, boxes, counts
+
+    for i, box, frac, px, centre, boxes, counts in map_frames(sim, n_frames, job, workers):
+        gt[i], vis_frac[i], vis_px[i], xyz[i] = box, frac, px, centre
+        if boxes is not None:
+            others[i] = boxes
+        if agc is not None:
+            video = agc(counts)
+            if agc8:
+                writer.write_frame("tir", i, video)
+            if raw:
+                write_image(out / "raw" / "thermal_agc" / f"{t_ns[i]}.png", video)
+    writer.finish(
+        gt,
+        {
+            "visible_fraction": vis_frac,
+            "visible_px": vis_px,
+            "target_xyz_cam": xyz,
+            **({"others_xywh": others} if n_others else {}),
+        },
+    )
+    if raw:
+        _write_raw(out / "raw", sim, n_frames, t_ns)
+    log.info(
+        "simulated %s (%s, seed %d): %d frames, target absent in %d",
+        out,
+        scenario,
+        seed,
+        n_frames,
+        int(np.isnan(gt[:, 0]).sum()),
+    )
+    return out
+
+
+def _sequence_meta(
+    out: Path,
+    name: str | None,
+    scenario: str,
+    seed: int,
+    n_frames: int,
+    rgb: str | None,
+    raw: bool,
+    tir: str,
+    spec,
+    sim: Simulator,
+    requested: dict,
+    t_ns: list[int],
+    extra_tags: tuple[str, ...],
+) -> SequenceMeta:
+    """``meta.json`` of a simulated sequence (all of it is known before the first frame)."""
+    rig = sim.rig
     camera = sim.camera
-    meta = SequenceMeta(
+    n_others = max(len(spec.scene.people) - 1, 0)
+    return SequenceMeta(
         name=name or out.name,
         n_frames=n_frames,
-        width=W,
-        height=H,
+        width=rig.width,
+        height=rig.height,
         fps=rig.fps,
         t_ns=tuple(t_ns),
-        tir=TirEncoding(8, "agc") if agc8 else tir_encoding(),
+        tir=TirEncoding(8, "agc") if tir == "agc" else tir_encoding(),
         depth_scale_m=DEPTH_SCALE_M,
         depth_kind="sparse",
         camera=camera,
@@ -214,32 +273,6 @@ def simulate_sequence(
             },
         },
     )
-    # The project's own writer, so the sequence is validated and laid out like any other.
-    write_sequence(
-        out,
-        meta,
-        gt,
-        iter(tir_frames),
-        (d * DEPTH_SCALE_M for d in depth_mm),
-        None if rgbs is None else iter(rgbs),
-        per_frame={
-            "visible_fraction": vis_frac,
-            "visible_px": vis_px,
-            "target_xyz_cam": xyz,
-            **({"others_xywh": others} if n_others else {}),
-        },
-    )
-    if raw:
-        _write_raw(out / "raw", sim, n_frames, t_ns)
-    log.info(
-        "simulated %s (%s, seed %d): %d frames, target absent in %d",
-        out,
-        scenario,
-        seed,
-        n_frames,
-        int(np.isnan(gt[:, 0]).sum()),
-    )
-    return out
 
 
 def _command(scenario: str, seed: int, n: int, rgb: str | None, raw: bool, tir: str) -> str:
@@ -302,6 +335,7 @@ def simulate_suite(
     rgb: str | None = None,
     raw: bool = False,
     tir: str = "raw",
+    workers: int = 1,
 ) -> list[Path]:
     """A dataset of ``n_sequences`` with a balanced scenario mix and ``list.txt``.
 
@@ -343,6 +377,7 @@ def simulate_suite(
                 name=name,
                 extra_tags=(suite,),
                 tir=tir,
+                workers=workers,
             )
         )
     write_dataset_list(root, [p.name for p in paths])
