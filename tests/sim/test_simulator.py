@@ -241,3 +241,27 @@ def test_far_outdoor_returns_stay_storable() -> None:
         depth_to_raw(f.depth_m)  # storable: no exception
         far_raw += int((np.linalg.norm(f.lidar_xyz[:, :3], axis=1) > 66.0).sum())
     assert far_raw > 0  # the scene really has returns the image leaves out
+
+
+def test_carried_object_is_part_of_the_target_and_glasses_are_dark() -> None:
+    """A box carried in front is inside the target's box, near the air's temperature and seen
+    by the LiDAR as the person; the lenses of glasses are cooler than the face around them."""
+    from dataclasses import replace
+
+    from tirdtrack.sim.people import CARRIED
+
+    spec = _manual_spec([(0.0, 3.0, 0.0), (1.0, 3.0, 0.0001)])
+    walker = spec.scene.people[0]
+    spec.scene.people = [
+        Person(
+            replace(walker.spec, carry="box", carry_c=22.0, glasses=True, glasses_c=25.0),
+            Trajectory(walker.trajectory.waypoints, initial_yaw=np.pi),
+        )
+    ]
+    f = Simulator(spec, Rig(), seed=1).frame(0)
+    box_px = f.ids == PERSON_ID0 + CARRIED
+    assert box_px.sum() > 30
+    _check_box(f)  # the carried object's pixels count in the tight box
+    assert float(np.median(f.temp_c[box_px])) < 25.0  # near the 21 °C air, not the body
+    face = f.ids == PERSON_ID0
+    assert float(f.temp_c[face].max()) - float(np.percentile(f.temp_c[face], 5)) > 4.0

@@ -5,7 +5,15 @@ feet) posed from a few joint angles. The walking gait is driven by the distance 
 ``2π·s / stride``), so a standing person does not swing their legs; its amplitude scales with
 speed. Turning follows the direction of motion, smoothed over about half a second, which also
 makes a reversal look like turning on the spot. Sitting blends the hip and knee angles to 90° and
-lowers the pelvis to seat height.
+lowers the pelvis to seat height; bending (picking something up) pitches the upper body forward
+about the hips by up to 80°, with the knees a little bent and the arms hanging.
+
+Accessories (SIM_VERSION 4): a hat or hood (in the cold; it covers all of the head but the
+face, at the coat's temperature), glasses (a lens band at eye height, near the air's temperature:
+glass is opaque in the 8–14 µm band and thermally apart from the skin) and one carried object —
+a backpack, a shoulder bag, a bag in one hand (that arm swings less) or a box held in front with
+both forearms forward. A carried object is a 17th primitive (index :data:`CARRIED`), cast,
+z-buffered and seen by the LiDAR like the body, and inside the person's box.
 
 World frame: x, y on the floor, z up, metres. Body frame: x forward, y left, z up.
 """
@@ -19,6 +27,8 @@ import numpy as np
 from .raycast import Capsule, Ellipsoid, Primitive
 
 __all__ = [
+    "CARRIED",
+    "CARRY_KINDS",
     "N_PARTS",
     "PARTS",
     "Person",
@@ -48,6 +58,9 @@ PARTS = (
 )
 N_PARTS = len(PARTS)
 HEAD = 0
+#: primitive index of a carried object (after the 16 body parts; absent when nothing is carried)
+CARRIED = N_PARTS
+CARRY_KINDS = ("", "backpack", "shoulder_bag", "hand_bag", "box")
 
 
 @dataclass(frozen=True)
@@ -76,6 +89,23 @@ class PersonSpec:
     rgb_upper: tuple[float, float, float] = (0.2, 0.3, 0.6)
     rgb_lower: tuple[float, float, float] = (0.15, 0.15, 0.2)
     rgb_skin: tuple[float, float, float] = (0.8, 0.6, 0.5)
+    glasses: bool = False
+    glasses_c: float = 24.0
+    #: a hat or a hood: covers the top, back and sides of the head at the coat's temperature
+    headwear: bool = False
+    carry: str = ""
+    carry_side: int = 1
+    carry_c: float = 22.0
+    carry_rgb: tuple[float, float, float] = (0.2, 0.2, 0.2)
+
+    def __post_init__(self) -> None:
+        if self.carry not in CARRY_KINDS:
+            raise ValueError(f"PersonSpec: carry {self.carry!r}; expected one of {CARRY_KINDS}")
+
+    @property
+    def head_cover_c(self) -> float:
+        """Temperature of what covers the head where the face is not: headwear, else hair."""
+        return self.upper_c if self.headwear else self.hair_c
 
     def part_temps_c(self) -> np.ndarray:
         """``(N_PARTS,)`` float32 surface temperature per part (head: the face value)."""
@@ -124,6 +154,40 @@ class PersonSpec:
         return rgb
 
 
+def with_accessories(spec: PersonSpec, ambient_c: float) -> PersonSpec:
+    """``spec`` with glasses and a carried object drawn for it (SIM_VERSION 4).
+
+    The draws come from a generator seeded by the person's own measurements, not from the
+    scenario's generator, so a scene keeps its layout, paths and people from version 3 and only
+    gains the accessories (a clean before/after comparison).
+    """
+    from dataclasses import replace
+
+    g = np.random.default_rng(
+        [round(spec.height_m * 1e6), round(spec.width_scale * 1e6), round(spec.face_c * 1e6)]
+    )
+    glasses = bool(g.random() < 0.3)
+    u = g.random()
+    carry = (
+        "backpack" if u < 0.18 else "shoulder_bag" if u < 0.28 else "hand_bag" if u < 0.38 else ""
+    )
+    if carry == "" and g.random() < 0.06:
+        carry = "box"
+    return replace(
+        spec,
+        glasses=glasses,
+        # A lens sits in front of the skin, warmed a little by it; the rest is the surroundings.
+        glasses_c=float(ambient_c + g.uniform(0.2, 0.45) * (spec.face_c - ambient_c)),
+        carry=carry,
+        carry_side=1 if g.random() < 0.5 else -1,
+        # Bags and boxes sit between the air and the clothes' surface (nearer the air).
+        carry_c=float(ambient_c + g.uniform(0.2, 0.9) * (spec.upper_c - ambient_c)),
+        carry_rgb=tuple(float(c) for c in g.uniform(0.05, 0.7, size=3)),
+        # Hats and hoods: most people in the cold, few indoors.
+        headwear=bool(g.random() < float(np.clip((16.0 - ambient_c) / 16.0, 0.05, 0.6))),
+    )
+
+
 def random_person(
     rng: np.random.Generator, ambient_c: float, insulation: float | None = None
 ) -> PersonSpec:
@@ -148,7 +212,7 @@ def random_person(
     forearm = skin - 1.0 if short_sleeves else ambient_c + 0.9 * k_upper * (skin - ambient_c)
     cloth = rng.uniform(0.05, 0.8, size=3)
     child = rng.random() < 0.1
-    return PersonSpec(
+    spec = PersonSpec(
         height_m=float(rng.uniform(1.0, 1.5) if child else rng.uniform(1.52, 1.98)),
         width_scale=float(rng.uniform(0.8, 0.95) if child else rng.uniform(0.85, 1.25)),
         face_c=skin + float(rng.uniform(0.3, 1.2)),
@@ -170,6 +234,7 @@ def random_person(
         rgb_lower=tuple(float(c) for c in rng.uniform(0.05, 0.5, size=3)),
         rgb_skin=tuple(float(c) for c in np.array([0.85, 0.65, 0.55]) * rng.uniform(0.4, 1.0)),
     )
+    return with_accessories(spec, ambient_c)
 
 
 @dataclass(frozen=True)
@@ -182,6 +247,7 @@ class Pose:
     phase: float
     speed: float
     sit: float
+    bend: float = 0.0
 
 
 @dataclass
@@ -190,14 +256,17 @@ class Trajectory:
 
     Heading follows the velocity, is held while standing, and is smoothed over ``turn_s``.
     ``sit_intervals`` are ``(t_start, t_end)`` spans during which the person sits (the path should
-    be stationary there); the transition takes ``sit_ramp_s``.
+    be stationary there); the transition takes ``sit_ramp_s``. ``bend_intervals`` are spans
+    during which they bend down (to pick something up), with a ``bend_ramp_s`` transition.
     """
 
     waypoints: np.ndarray
     sit_intervals: tuple[tuple[float, float], ...] = ()
+    bend_intervals: tuple[tuple[float, float], ...] = ()
     initial_yaw: float | None = None
     turn_s: float = 0.5
     sit_ramp_s: float = 1.2
+    bend_ramp_s: float = 0.8
     stride_m: float = 1.4
     _dense: np.ndarray = field(init=False, repr=False)
 
@@ -241,6 +310,10 @@ class Trajectory:
         for a, b in self.sit_intervals:
             r = self.sit_ramp_s
             sit = max(sit, float(np.clip(min((t_s - a) / r, (b - t_s) / r), 0.0, 1.0)))
+        bend = 0.0
+        for a, b in self.bend_intervals:
+            r = self.bend_ramp_s
+            bend = max(bend, float(np.clip(min((t_s - a) / r, (b - t_s) / r), 0.0, 1.0)))
         i = int(np.clip(np.searchsorted(tt, t_s) - 1, 0, len(tt) - 2))
         f = float(np.clip((t_s - tt[i]) / (tt[i + 1] - tt[i]), 0.0, 1.0))
         _, x, y, yaw, speed, dist = (d[i] * (1 - f) + d[i + 1] * f).tolist()
@@ -251,12 +324,19 @@ class Trajectory:
             phase=2 * np.pi * dist / self.stride_m,
             speed=speed,
             sit=sit,
+            bend=bend,
         )
 
 
 def _rot_z(a: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _rot_y(a: float) -> np.ndarray:
+    """Pitch about the body's y axis (left): positive ``a`` tips +z towards +x (forward)."""
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
 def _limb(start: np.ndarray, angle: float, length: float) -> np.ndarray:
@@ -272,34 +352,49 @@ class Person:
     trajectory: Trajectory
 
     def primitives(self, t_s: float) -> tuple[list[Primitive], Pose]:
-        """The ``N_PARTS`` world-frame primitives (order of :data:`PARTS`) and the pose."""
+        """World-frame primitives (:data:`PARTS`, then a carried object, if any) and the pose."""
         p = self.trajectory.pose(t_s)
         s = self.spec
         h, w = s.height_m, s.width_scale
         k = h / 1.75  # body proportions scale with height, girth with width_scale too
+        bend = p.bend * (1 - p.sit)
         # Swing amplitude grows with speed (a stroll swings less than a brisk walk) and vanishes
-        # when seated; the angles are typical sagittal-plane gait ranges.
-        a = float(np.clip(p.speed / 1.2, 0.0, 1.0)) * (1 - p.sit)
+        # when seated or bending; the angles are typical sagittal-plane gait ranges.
+        a = float(np.clip(p.speed / 1.2, 0.0, 1.0)) * (1 - p.sit) * (1 - bend)
         ph = p.phase
         hip_swing = np.deg2rad(24) * a * np.sin(ph)
         knee = np.deg2rad(5) + np.deg2rad(38) * a * np.maximum(0, np.sin(ph + 1.3))
         knee_r = np.deg2rad(5) + np.deg2rad(38) * a * np.maximum(0, np.sin(ph + 1.3 + np.pi))
         sit90 = np.pi / 2 * p.sit
-        hip_l, hip_r = hip_swing + sit90, -hip_swing + sit90
-        knee_l, knee_r = knee * (1 - p.sit) + sit90, knee_r * (1 - p.sit) + sit90
+        # Bending down: knees flex by up to 40° (thighs forward, shins back by half of it each,
+        # the hips lowered so that the feet stay on the floor) and the trunk pitches up to 80°.
+        flex = np.deg2rad(40) * bend
+        hip_l, hip_r = hip_swing + sit90 + flex / 2, -hip_swing + sit90 + flex / 2
+        knee_l, knee_r = knee * (1 - p.sit) + sit90 + flex, knee_r * (1 - p.sit) + sit90 + flex
         arm = np.deg2rad(18) * a * np.sin(ph)
-        elbow = np.deg2rad(15 + 10 * a) * (1 - p.sit) + np.deg2rad(70) * p.sit
+        elbow = np.deg2rad(15 + 10 * a) * (1 - p.sit) * (1 - bend) + np.deg2rad(70) * p.sit
+        elbow += np.deg2rad(8) * bend
 
-        hip_z = 0.53 * h * (1 - p.sit) + 0.50 * p.sit
         thigh, shin = 0.245 * h, 0.245 * h
+        hip_z = 0.53 * h * (1 - p.sit) + 0.50 * p.sit - (thigh + shin) * (1 - np.cos(flex / 2))
         pelvis = np.array([0.0, 0.0, hip_z])
-        torso_c = pelvis + np.array([-0.02 * p.sit, 0.0, 0.15 * h])
+        P = _rot_y(np.deg2rad(80) * bend)
+
+        def up(v: np.ndarray) -> np.ndarray:  # a point of the upper body, pitched about the hips
+            return v if bend == 0 else pelvis + P @ (v - pelvis)
+
+        torso0 = pelvis + np.array([-0.02 * p.sit, 0.0, 0.15 * h])
+        torso_c = up(torso0)
         shoulder_z = hip_z + 0.29 * h
         neck0 = np.array([0.0, 0.0, shoulder_z])
-        head_c = np.array([0.01 * h, 0.0, shoulder_z + 0.115 * h])
+        head_c = up(np.array([0.01 * h, 0.0, shoulder_z + 0.115 * h]))
         hy, sy = 0.052 * h * w, 0.105 * h * w
 
+        # A bag in one hand: that arm hangs nearly still; a box: both forearms forward.
+        carry_side = 1 if s.carry_side >= 0 else -1
         joints: list[tuple[str, np.ndarray, np.ndarray, float]] = []
+        hands: dict[str, np.ndarray] = {}
+        wrists: dict[str, np.ndarray] = {}
         for side, sign, hip_a, knee_a, arm_a in (
             ("l", 1, hip_l, knee_l, arm),
             ("r", -1, hip_r, knee_r, -arm),
@@ -307,10 +402,16 @@ class Person:
             hj = np.array([0.0, sign * hy, hip_z])
             kn = _limb(hj, hip_a, thigh)
             an = _limb(kn, hip_a - knee_a, shin)
-            sh = np.array([0.0, sign * sy, shoulder_z])
+            sh = up(np.array([0.0, sign * sy, shoulder_z]))
+            el_a = elbow
+            if s.carry == "hand_bag" and sign == carry_side:
+                arm_a, el_a = 0.2 * arm_a, np.deg2rad(6)
+            elif s.carry == "box" and not p.sit:
+                arm_a, el_a = -np.deg2rad(20), np.deg2rad(70)
             el = _limb(sh, -arm_a, 0.186 * h)
-            wr = _limb(el, -arm_a + elbow, 0.16 * h)
-            hd = _limb(wr, -arm_a + elbow, 0.07 * h)
+            wr = _limb(el, -arm_a + el_a, 0.16 * h)
+            hd = _limb(wr, -arm_a + el_a, 0.07 * h)
+            hands[side], wrists[side] = hd, wr
             joints += [
                 (f"thigh_{side}", hj, kn, 0.072 * k * w),
                 (f"shin_{side}", kn, an, 0.05 * k * w),
@@ -322,11 +423,13 @@ class Person:
         limbs = {name: (j0, j1, r) for name, j0, j1, r in joints}
 
         R = _rot_z(p.yaw)
+        R_up = R @ P
         # Every point of the body in body coordinates, moved to the world in one product.
         names = list(PARTS)
-        local = np.zeros((2 * N_PARTS, 3))
+        local = np.zeros((2 * N_PARTS + 1, 3))
         local[0] = head_c
-        local[2], local[3] = neck0 - np.array([0, 0, 0.02 * h]), neck0 + np.array([0, 0, 0.06 * h])
+        local[2] = up(neck0 - np.array([0, 0, 0.02 * h]))
+        local[3] = up(neck0 + np.array([0, 0, 0.06 * h]))
         local[4] = torso_c
         local[6] = pelvis + np.array([0.0, 0.0, 0.01 * h])
         for name, (j0, j1, _) in limbs.items():
@@ -335,7 +438,24 @@ class Person:
                 local[2 * i] = j0 + np.array([0.05 * k, 0.0, -0.035 * k])
             else:
                 local[2 * i], local[2 * i + 1] = j0, j1
-        world = (local @ R.T + np.array([p.x, p.y, 0.0])).tolist()
+        carried: tuple[tuple[float, float, float], np.ndarray] | None = None
+        if s.carry == "backpack":
+            local[-1] = up(torso0 + np.array([-(0.115 * k * w + 0.07 * k), 0.0, 0.03 * h]))
+            carried = ((0.075 * k, 0.14 * k * w, 0.19 * k), R_up)
+        elif s.carry == "shoulder_bag":
+            local[-1] = np.array([0.02 * k, carry_side * (0.17 * k * w + 0.05 * k), hip_z])
+            carried = ((0.13 * k, 0.045 * k, 0.11 * k), R)
+        elif s.carry == "hand_bag":
+            local[-1] = hands["l" if carry_side > 0 else "r"] - np.array([0.0, 0.0, 0.12 * k])
+            carried = ((0.15 * k, 0.05 * k, 0.12 * k), R)
+        elif s.carry == "box":
+            local[-1] = (wrists["l"] + wrists["r"]) / 2 + np.array([0.1 * k, 0.0, 0.06 * k])
+            carried = ((0.14 * k, 0.19 * k * w, 0.11 * k), R)
+        # (The carried object's point is moved on its own: a 33-row product may round the
+        # body's points differently from the 32-row one of version 3.)
+        origin = np.array([p.x, p.y, 0.0])
+        world = (local[:-1] @ R.T + origin).tolist()
+        carried_c = tuple((local[-1:] @ R.T + origin)[0].tolist())
         semi = {
             "head": (0.1 * k, 0.078 * k, 0.118 * k),
             "torso": (0.115 * k * w, 0.175 * k * w, 0.19 * h),
@@ -346,15 +466,38 @@ class Person:
         prims: list[Primitive] = []
         for i, name in enumerate(names):
             if name in semi:
-                prims.append(Ellipsoid(tuple(world[2 * i]), R, semi[name]))
+                rot = R_up if name in ("head", "torso") else R
+                prims.append(Ellipsoid(tuple(world[2 * i]), rot, semi[name]))
             elif name == "neck":
                 prims.append(Capsule(tuple(world[2 * i]), tuple(world[2 * i + 1]), 0.05 * k))
             else:
                 prims.append(Capsule(tuple(world[2 * i]), tuple(world[2 * i + 1]), limbs[name][2]))
+        if carried is not None:
+            prims.append(Ellipsoid(carried_c, carried[1], carried[0]))
         return prims, p
 
     def head_is_hair(self, pose: Pose, hit_xyz: np.ndarray, head: Ellipsoid) -> np.ndarray:
-        """For hit points ``(M, 3)`` on the head: True where hair covers it (back and top)."""
+        """For hit points ``(M, 3)`` on the head: True where hair covers it (back and top), or
+        headwear (a hat or hood leaves only the front of the face bare)."""
         local = (hit_xyz - np.asarray(head.center)) @ np.asarray(head.R)
         local /= np.asarray(head.semi_axes)
+        if self.spec.headwear:
+            return (local[:, 0] < 0.3) | (local[:, 2] > 0.35)
         return (local[:, 0] < -0.15) | (local[:, 2] > 0.55)
+
+    def head_is_glasses(self, hit_xyz: np.ndarray, head: Ellipsoid) -> np.ndarray:
+        """For hit points ``(M, 3)`` on the head: True on the lenses of glasses (if worn).
+
+        The lenses are a band across the front of the face at eye height (head-normalised
+        coordinates: forward > 0.55, 0.0–0.32 up from the centre, within 0.8 to either side).
+        """
+        if not self.spec.glasses:
+            return np.zeros(len(hit_xyz), bool)
+        local = (hit_xyz - np.asarray(head.center)) @ np.asarray(head.R)
+        local /= np.asarray(head.semi_axes)
+        return (
+            (local[:, 0] > 0.55)
+            & (local[:, 2] > 0.0)
+            & (local[:, 2] < 0.32)
+            & (np.abs(local[:, 1]) < 0.8)
+        )

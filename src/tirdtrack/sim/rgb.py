@@ -22,7 +22,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from .people import N_PARTS
+from .people import CARRIED, N_PARTS
 
 
 class _RenderedScene(Protocol):
@@ -74,6 +74,7 @@ def render_rgb(
     people_rgb = np.zeros((100 * max(len(sim.spec.scene.people), 1), 3), np.float32)
     for k, p in enumerate(sim.spec.scene.people):
         people_rgb[100 * k : 100 * k + N_PARTS] = p.spec.part_rgb()
+        people_rgb[100 * k + CARRIED] = p.spec.carry_rgb
     albedo[~static] = people_rgb[ids[~static] - 1000]
     shade = np.full(ids.shape, ambient, np.float32)
     T_cw = cam["T_wc"].inverse()

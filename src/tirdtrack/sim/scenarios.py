@@ -386,6 +386,20 @@ def _maybe_sit(rng: np.random.Generator, wp: np.ndarray, p: float) -> tuple[np.n
     return wp, ((t_sit, t_sit + stay),)
 
 
+def _sit_or_bend(sits: tuple) -> tuple[tuple, tuple]:
+    """Half of the stops of :func:`_maybe_sit` become a 2.5 s bend (picking something up)
+    instead of a sit (SIM_VERSION 4). Decided by a generator seeded by the stop's own time, so
+    the scenario's generator, and so the rest of the scene, is the same as in version 3."""
+    if not sits:
+        return sits, ()
+    ((t0, t1),) = sits
+    g = np.random.default_rng([round(t0 * 1e6), round(t1 * 1e6)])
+    if g.random() < 0.5:
+        return sits, ()
+    mid = (t0 + t1) / 2
+    return (), ((mid - 1.25, mid + 1.25),)
+
+
 # -- the scenarios --
 def _walk(rng: np.random.Generator, duration: float) -> ScenarioSpec:
     room, amb = _common(rng)
@@ -393,14 +407,19 @@ def _walk(rng: np.random.Generator, duration: float) -> ScenarioSpec:
     wp, sits = _maybe_sit(
         rng, _wander(rng, duration, 2.5, _far(room, 8.0), room.y_lo, room.y_hi, speed), 0.3
     )
-    plan = _Plan(room, amb, (random_person(rng, amb), Trajectory(_extend(wp, duration + 1), sits)))
+    sits, bends = _sit_or_bend(sits)
+    plan = _Plan(
+        room,
+        amb,
+        (random_person(rng, amb), Trajectory(_extend(wp, duration + 1), sits, bends)),
+    )
     if rng.random() < 0.6:
         plan.others.append(_distractor(rng, duration, amb, room))
     return _assemble(
         "walk",
         plan,
         rng,
-        ("walk",) + (("sitting",) if sits else ()),
+        ("walk",) + (("sitting",) if sits else ()) + (("bending",) if bends else ()),
         {"speed_mps": round(speed, 3)},
         (1.5, 15.0),
     )
@@ -445,10 +464,11 @@ def _turn(rng: np.random.Generator, duration: float) -> ScenarioSpec:
         a0 += direction * 2 * np.pi / 10
         pts.append(np.array([cx + r * np.cos(a0), cy + r * np.sin(a0)]))
     wp, sits = _maybe_sit(rng, _walk_through(pts, speed, rng, 0.15), 0.25)
+    sits, bends = _sit_or_bend(sits)
     plan = _Plan(
         room,
         amb,
-        (random_person(rng, amb), Trajectory(_extend(wp, duration + 1), sits, turn_s=0.6)),
+        (random_person(rng, amb), Trajectory(_extend(wp, duration + 1), sits, bends, turn_s=0.6)),
     )
     if rng.random() < 0.4:
         plan.others.append(_distractor(rng, duration, amb, room))
@@ -456,7 +476,7 @@ def _turn(rng: np.random.Generator, duration: float) -> ScenarioSpec:
         "turn",
         plan,
         rng,
-        ("turn", "pose_change") + (("sitting",) if sits else ()),
+        ("turn", "pose_change") + (("sitting",) if sits else ()) + (("bending",) if bends else ()),
         {"circle_radius_m": round(r, 2)},
         (1.5, 15.0),
     )

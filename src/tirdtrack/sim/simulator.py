@@ -36,7 +36,7 @@ from tirdtrack.core.transforms import RigidTransform, rot_x, rot_z
 from tirdtrack.io.pointcloud import PointCloud
 
 from .lidar import N_SECTORS, POINT_DTYPE, SECTOR_DEG, Vlp16
-from .people import HEAD, N_PARTS
+from .people import CARRIED, HEAD, N_PARTS
 from .radiometry import AgcState, ThermalSensor, radiance_to_temp_c, scene_radiance
 from .raycast import Capsule, Ellipsoid, HitBuffer, RayGrid, cast_batched, cast_body, cast_into
 from .scenarios import ScenarioSpec
@@ -48,6 +48,9 @@ log = logging.getLogger(__name__)
 
 #: Ids of people's primitives in the id buffer: ``PERSON_ID0 + 100·person + part``.
 PERSON_ID0 = 1000
+#: a carried bag or box (fabric, leather, cardboard) and the lenses of glasses
+_CARRIED_EMISSIVITY = 0.93
+_GLASS_EMISSIVITY = 0.88
 _STREAM_FPN, _STREAM_FRAME, _STREAM_LIDAR, _STREAM_RGB, _STREAM_CLOTH = 1, 2, 3, 4, 5
 _FLOOR_ID = 4  # the room shell's z-lo face
 
@@ -297,17 +300,26 @@ class Simulator:
         return buf, temp, L
 
     def _people_radiance(self) -> np.ndarray:
-        """Radiance per person id (index ``id − PERSON_ID0``); slot 99 of each person is hair."""
+        """Radiance per person id (index ``id − PERSON_ID0``): the parts, then slot
+        :data:`~.people.CARRIED` a carried object, 98 the lenses of glasses and 99 hair."""
         people = self.spec.scene.people
         refl = self.spec.scene.reflect_c
         L = np.zeros(100 * max(len(people), 1), np.float32)
         for k, p in enumerate(people):
-            s = p.spec
-            L[100 * k : 100 * k + N_PARTS] = scene_radiance(
-                s.part_temps_c(), s.part_emissivity(), refl
-            )
-            L[100 * k + 99] = scene_radiance(s.hair_c, s.cloth_emissivity, refl)
+            t, e = self._slot_temps(p.spec)
+            L[100 * k : 100 * k + 100] = scene_radiance(t, e, refl)
         return L
+
+    @staticmethod
+    def _slot_temps(s) -> tuple[np.ndarray, np.ndarray]:
+        """``(100,)`` temperatures and emissivities of one person's id slots (unused: 0 K, ε 1)."""
+        t = np.full(100, -273.15)  # float64, as version 3 computed the hair (a Python float)
+        e = np.ones(100, np.float32)
+        t[:N_PARTS], e[:N_PARTS] = s.part_temps_c(), s.part_emissivity()
+        t[CARRIED], e[CARRIED] = s.carry_c, _CARRIED_EMISSIVITY
+        t[98], e[98] = s.glasses_c, _GLASS_EMISSIVITY
+        t[99], e[99] = s.head_cover_c, s.cloth_emissivity
+        return t, e
 
     def _people_texture_amp(self) -> np.ndarray:
         """Clothing-texture amplitude (K) per person id: cloth ~0.5–1.2 K, skin 0.25 K."""
@@ -318,6 +330,8 @@ class Simulator:
             e = p.spec.part_emissivity()
             amp = np.where(e >= p.spec.skin_emissivity, 0.25, rng.uniform(0.5, 1.2))
             out[100 * k : 100 * k + N_PARTS] = amp
+            out[100 * k + CARRIED] = 0.4
+            out[100 * k + 98] = 0.1
             out[100 * k + 99] = 0.6
         return out
 
@@ -327,14 +341,11 @@ class Simulator:
         refl = self.spec.scene.reflect_c
         out = np.zeros(100 * max(len(people), 1), np.float32)
         for k, p in enumerate(people):
-            s = p.spec
-            t = np.append(s.part_temps_c(), s.hair_c)
-            e = np.append(s.part_emissivity(), s.cloth_emissivity)
+            t, e = self._slot_temps(p.spec)
             d = (scene_radiance(t + 0.5, e, refl) - scene_radiance(t - 0.5, e, refl)).astype(
                 np.float32
             )
-            out[100 * k : 100 * k + N_PARTS] = d[:-1]
-            out[100 * k + 99] = d[-1]
+            out[100 * k : 100 * k + 100] = d
         return out
 
     def _clothing_texture(
@@ -383,10 +394,12 @@ class Simulator:
         # the bystanders are then z-buffered on top of a copy.
         alone = HitBuffer.empty(grid.shape)
         if posed:
-            cast_body(alone, grid, posed[0][0], [PERSON_ID0 + j for j in range(N_PARTS)])
+            prims0 = posed[0][0]
+            cast_body(alone, grid, prims0, [PERSON_ID0 + j for j in range(len(prims0))])
         both = alone.copy()
         for k in range(1, len(posed)):
-            cast_body(both, grid, posed[k][0], [PERSON_ID0 + 100 * k + j for j in range(N_PARTS)])
+            prims_k = posed[k][0]
+            cast_body(both, grid, prims_k, [PERSON_ID0 + 100 * k + j for j in range(len(prims_k))])
         front = both.t < static.t
         # Everything below works on the people's pixels only (flat indices): a few thousand
         # pixels instead of the whole image, for every array operation.
@@ -416,6 +429,9 @@ class Simulator:
                 )
                 hair = people[k].head_is_hair(pose, hit, prims[HEAD])
                 Lp[sel[hair]] = self._people_L[100 * k + 99]
+                lens = people[k].head_is_glasses(hit, prims[HEAD]) & ~hair
+                if lens.any():
+                    Lp[sel[lens]] = self._people_L[100 * k + 98]
             Lp = Lp + self._clothing_texture(grid, both, idx, pid, posed) * self._people_dL[pid]
             L_amb = self._L_amb
             Lp = L_amb + self._grazing(grid, both, idx, pid, posed) * (Lp - L_amb)
@@ -504,7 +520,9 @@ class Simulator:
                 else Ellipsoid((p.center[0], p.center[1], -p.center[2]), p.R, p.semi_axes)
                 for p in prims
             ]
-            cast_body(mirror, grid, flipped, [PERSON_ID0 + 100 * k + j for j in range(N_PARTS)])
+            cast_body(
+                mirror, grid, flipped, [PERSON_ID0 + 100 * k + j for j in range(len(flipped))]
+            )
         m = (static.ids == _FLOOR_ID) & ~front & (mirror.ids >= 0)
         if m.any():
             L_people = self._people_L[mirror.ids[m] - PERSON_ID0]
@@ -602,7 +620,7 @@ class Simulator:
         people = self.spec.scene.people
         for k, p in enumerate(people):
             prims, _ = p.primitives(t_mid)
-            cast_batched(buf, grid, prims, [PERSON_ID0 + 100 * k + j for j in range(N_PARTS)])
+            cast_batched(buf, grid, prims, [PERSON_ID0 + 100 * k + j for j in range(len(prims))])
         is_person = buf.ids >= PERSON_ID0
         sid = np.clip(buf.ids, 0, len(self._tables["reflectivity"]) - 1)
         owner = np.where(is_person, (buf.ids - PERSON_ID0) // 100, -1)
