@@ -113,6 +113,8 @@ class ThermalSensor:
             (scatter in the germanium optics: the glow around hot objects).
         fpn_shading_k: 1σ of the residual low-frequency shading (a smooth, sequence-fixed
             offset field left over after the shutter correction), kelvin.
+        time_constant_ms: the bolometer's thermal time constant: moving things smear along
+            their motion over it (``sim.motion_blur``); 0 turns the lag off.
     """
 
     netd_k: float = 0.04
@@ -123,6 +125,7 @@ class ThermalSensor:
     psf_tail: float = 0.0
     psf_tail_sigma_px: float = 6.0
     fpn_shading_k: float = 0.0
+    time_constant_ms: float = 10.0
 
     def fixed_pattern(self, height: int, width: int, rng: np.random.Generator) -> np.ndarray:
         """``(H, W)`` float32 kelvin offsets, drawn once per sequence (the camera's FPN)."""

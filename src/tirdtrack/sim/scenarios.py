@@ -269,17 +269,22 @@ def draw_camera(rng: np.random.Generator) -> dict[str, dict[str, float]]:
     def u(a: float, b: float) -> float:
         return round(float(rng.uniform(a, b)), 4)
 
+    thermal = {
+        "psf_sigma_px": u(0.55, 1.4) if rng.random() < 0.6 else u(1.4, 2.2),
+        "psf_tail": u(0.02, 0.09),
+        "psf_tail_sigma_px": u(3.0, 9.0),
+        "netd_k": u(0.03, 0.08),
+        "fpn_pixel_k": u(0.02, 0.08),
+        "fpn_column_k": u(0.01, 0.06),
+        "fpn_shading_k": u(0.0, 0.4),
+        "vignetting": u(0.01, 0.06),
+    }
+    # The bolometer's time constant (SIM_VERSION 4), 7–14 ms: drawn from the values above, not
+    # from the scenario's generator, so the rest of the sequence stays version 3's.
+    lag = np.random.default_rng([round(v * 1e4) for v in thermal.values()])
+    thermal["time_constant_ms"] = round(float(lag.uniform(7.0, 14.0)), 2)
     return {
-        "thermal": {
-            "psf_sigma_px": u(0.55, 1.4) if rng.random() < 0.6 else u(1.4, 2.2),
-            "psf_tail": u(0.02, 0.09),
-            "psf_tail_sigma_px": u(3.0, 9.0),
-            "netd_k": u(0.03, 0.08),
-            "fpn_pixel_k": u(0.02, 0.08),
-            "fpn_column_k": u(0.01, 0.06),
-            "fpn_shading_k": u(0.0, 0.4),
-            "vignetting": u(0.01, 0.06),
-        },
+        "thermal": thermal,
         "agc": {
             "alpha": u(0.1, 0.3),
             "plateau": u(0.005, 0.05),

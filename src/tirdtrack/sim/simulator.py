@@ -35,6 +35,7 @@ from tirdtrack.core.depth import MAX_STORABLE_RANGE_M
 from tirdtrack.core.transforms import RigidTransform, rot_x, rot_z
 from tirdtrack.io.pointcloud import PointCloud
 
+from . import motion_blur
 from .lidar import N_SECTORS, POINT_DTYPE, SECTOR_DEG, Vlp16
 from .people import CARRIED, HEAD, N_PARTS
 from .radiometry import AgcState, ThermalSensor, radiance_to_temp_c, scene_radiance
@@ -451,6 +452,7 @@ class Simulator:
             "alone_px": int(np.count_nonzero(alone.ids >= 0)),
             "T_wc": T_wc,
             "posed": posed,
+            "behind": static_L,
         }
 
     def _grazing(
@@ -703,6 +705,47 @@ class Simulator:
         """Frame ``index`` without the LiDAR (empty ``depth_m`` and points): camera only."""
         return self._camera_frame(index)[0]
 
+    def _lagged(self, cam: dict, t_s: float) -> np.ndarray:
+        """Radiance with the bolometer's lag (``sim.motion_blur``): the static scene streaked
+        by the camera's rotation, each person by their motion relative to the camera."""
+        tau = self.rig.thermal.time_constant_ms * 1e-3
+        L = cam["L"]
+        if tau <= 0:
+            return L
+        cam_model = self.camera
+        T_wc = cam["T_wc"]
+        T_cw = T_wc.inverse()
+        if self.spec.robot.is_static:
+            T_cw0, d_cam = T_cw, np.zeros(2)
+        else:
+            T_cw0 = self.T_world_cam(t_s - tau).inverse()
+            # Where the scene point now at the image centre (20 m out) was imaged τ ago.
+            far = T_wc.apply(np.array([[0.0, 0.0, 20.0]]))
+            uv0, _ = cam_model.project(T_cw0.apply(far))
+            centre = np.array([cam_model.cx, cam_model.cy])
+            d_cam = centre - uv0[0] if np.isfinite(uv0).all() else np.zeros(2)
+        people = self.spec.scene.people
+        posed = cam["posed"]
+        layers = []
+        if people:
+            # Each person's torso centre now and τ ago (the body moved with its floor position).
+            now = np.array([prims[2].center for prims, _ in posed])
+            shift = [
+                (b.x - pose.x, b.y - pose.y, 0.0)
+                for (_, pose), b in zip(
+                    posed, (p.trajectory.pose(t_s - tau) for p in people), strict=True
+                )
+            ]
+            uv1, _ = cam_model.project(T_cw.apply(now), min_z=0.1)
+            uv0, _ = cam_model.project(T_cw0.apply(now + np.array(shift)), min_z=0.1)
+            moves = (uv1 - uv0) - d_cam
+            fast = np.isfinite(moves).all(1) & (np.hypot(*moves.T) >= motion_blur.MIN_STREAK_PX)
+            if fast.any():
+                ids = cam["ids"]
+                owner = np.where(ids >= PERSON_ID0, (ids - PERSON_ID0) // 100, -1)
+                layers = [(owner == k, moves[k]) for k in np.flatnonzero(fast)]
+        return motion_blur.apply(L, d_cam, layers, cam["behind"])
+
     def _camera_frame(self, index: int) -> tuple[SimFrame, dict]:
         t_ns = self.frame_t_ns(index)
         t_s = t_ns * 1e-9
@@ -710,7 +753,7 @@ class Simulator:
         # A generator per frame (not one per sequence): frame i is the same whether or not the
         # frames before it were rendered, which keeps random access and --rgb runs identical.
         rng = np.random.default_rng([self.seed, _STREAM_FRAME, index])
-        tir = self.rig.thermal.counts(cam["L"], self._fpn, self._vig, rng)
+        tir = self.rig.thermal.counts(self._lagged(cam, t_s), self._fpn, self._vig, rng)
         vis = cam["vis"]
         n_vis, n_alone = int(vis.sum()), cam["alone_px"]
         posed = cam["posed"]
