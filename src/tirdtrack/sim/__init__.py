@@ -22,7 +22,7 @@ Nothing is imported here, so ``import tirdtrack.sim`` stays free.
 #: 1: indoor rooms only; 2: outdoor scenes, elevated views, groups, per-sequence camera;
 #: 3: as 2, but LiDAR returns beyond the dataset's 65 m (uint16 mm) are left out of the depth
 #: image (version 2 wrote returns beyond 65.5 m wrapped around, as phantom near depths);
-#: 4: as 3, plus hats and hoods, glasses, carried objects (backpack, shoulder bag, bag in
+#: 4: as 3, plus glasses, carried objects (backpack, shoulder bag, bag in
 #: hand, box), bending down (half of the stops that used to be sits) and the bolometer's lag
 #: (moving people and a turning camera streak over a 7–14 ms time constant); the scenes are
 #: otherwise version 3's.

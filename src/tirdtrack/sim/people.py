@@ -8,8 +8,7 @@ makes a reversal look like turning on the spot. Sitting blends the hip and knee 
 lowers the pelvis to seat height; bending (picking something up) pitches the upper body forward
 about the hips by up to 80°, with the knees a little bent and the arms hanging.
 
-Accessories (SIM_VERSION 4): a hat or hood (in the cold; it covers all of the head but the
-face, at the coat's temperature), glasses (a lens band at eye height, near the air's temperature:
+Accessories (SIM_VERSION 4): glasses (a lens band at eye height, near the air's temperature:
 glass is opaque in the 8–14 µm band and thermally apart from the skin) and one carried object —
 a backpack, a shoulder bag, a bag in one hand (that arm swings less) or a box held in front with
 both forearms forward. A carried object is a 17th primitive (index :data:`CARRIED`), cast,
@@ -91,8 +90,6 @@ class PersonSpec:
     rgb_skin: tuple[float, float, float] = (0.8, 0.6, 0.5)
     glasses: bool = False
     glasses_c: float = 24.0
-    #: a hat or a hood: covers the top, back and sides of the head at the coat's temperature
-    headwear: bool = False
     carry: str = ""
     carry_side: int = 1
     carry_c: float = 22.0
@@ -101,11 +98,6 @@ class PersonSpec:
     def __post_init__(self) -> None:
         if self.carry not in CARRY_KINDS:
             raise ValueError(f"PersonSpec: carry {self.carry!r}; expected one of {CARRY_KINDS}")
-
-    @property
-    def head_cover_c(self) -> float:
-        """Temperature of what covers the head where the face is not: headwear, else hair."""
-        return self.upper_c if self.headwear else self.hair_c
 
     def part_temps_c(self) -> np.ndarray:
         """``(N_PARTS,)`` float32 surface temperature per part (head: the face value)."""
@@ -183,8 +175,6 @@ def with_accessories(spec: PersonSpec, ambient_c: float) -> PersonSpec:
         # Bags and boxes sit between the air and the clothes' surface (nearer the air).
         carry_c=float(ambient_c + g.uniform(0.2, 0.9) * (spec.upper_c - ambient_c)),
         carry_rgb=tuple(float(c) for c in g.uniform(0.05, 0.7, size=3)),
-        # Hats and hoods: most people in the cold, few indoors.
-        headwear=bool(g.random() < float(np.clip((16.0 - ambient_c) / 16.0, 0.05, 0.6))),
     )
 
 
@@ -477,12 +467,9 @@ class Person:
         return prims, p
 
     def head_is_hair(self, pose: Pose, hit_xyz: np.ndarray, head: Ellipsoid) -> np.ndarray:
-        """For hit points ``(M, 3)`` on the head: True where hair covers it (back and top), or
-        headwear (a hat or hood leaves only the front of the face bare)."""
+        """For hit points ``(M, 3)`` on the head: True where hair covers it (back and top)."""
         local = (hit_xyz - np.asarray(head.center)) @ np.asarray(head.R)
         local /= np.asarray(head.semi_axes)
-        if self.spec.headwear:
-            return (local[:, 0] < 0.3) | (local[:, 2] > 0.35)
         return (local[:, 0] < -0.15) | (local[:, 2] > 0.55)
 
     def head_is_glasses(self, hit_xyz: np.ndarray, head: Ellipsoid) -> np.ndarray:

@@ -319,7 +319,7 @@ class Simulator:
         t[:N_PARTS], e[:N_PARTS] = s.part_temps_c(), s.part_emissivity()
         t[CARRIED], e[CARRIED] = s.carry_c, _CARRIED_EMISSIVITY
         t[98], e[98] = s.glasses_c, _GLASS_EMISSIVITY
-        t[99], e[99] = s.head_cover_c, s.cloth_emissivity
+        t[99], e[99] = s.hair_c, s.cloth_emissivity
         return t, e
 
     def _people_texture_amp(self) -> np.ndarray:
