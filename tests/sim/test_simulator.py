@@ -7,7 +7,7 @@ import pytest
 
 from tirdtrack.core.transforms import RigidTransform
 from tirdtrack.sim.lidar import LASER_STEP_NS
-from tirdtrack.sim.people import Person, PersonSpec, Trajectory
+from tirdtrack.sim.people import N_PARTS, Person, PersonSpec, Trajectory
 from tirdtrack.sim.radiometry import tir_encoding
 from tirdtrack.sim.raycast import AABB
 from tirdtrack.sim.scenarios import SCENARIOS, RobotPath, ScenarioSpec, build_scenario
@@ -18,7 +18,8 @@ SMALL = Rig(width=128, height=96)
 
 
 def _target_mask(ids: np.ndarray) -> np.ndarray:
-    return (ids >= PERSON_ID0) & (ids < PERSON_ID0 + 100)
+    """The target's body (a carried object is drawn but not part of the box)."""
+    return (ids >= PERSON_ID0) & (ids < PERSON_ID0 + N_PARTS)
 
 
 def _check_box(f) -> None:
@@ -243,9 +244,9 @@ def test_far_outdoor_returns_stay_storable() -> None:
     assert far_raw > 0  # the scene really has returns the image leaves out
 
 
-def test_carried_object_is_part_of_the_target_and_glasses_are_dark() -> None:
-    """A box carried in front is inside the target's box, near the air's temperature and seen
-    by the LiDAR as the person; the lenses of glasses are cooler than the face around them."""
+def test_carried_object_is_drawn_but_not_boxed_and_glasses_are_dark() -> None:
+    """A box carried in front is drawn near the air's temperature but is not part of the
+    target's box (the body is); the lenses of glasses are cooler than the face around them."""
     from dataclasses import replace
 
     from tirdtrack.sim.people import CARRIED
@@ -255,13 +256,16 @@ def test_carried_object_is_part_of_the_target_and_glasses_are_dark() -> None:
     spec.scene.people = [
         Person(
             replace(walker.spec, carry="box", carry_c=22.0, glasses=True, glasses_c=25.0),
-            Trajectory(walker.trajectory.waypoints, initial_yaw=np.pi),
+            Trajectory(walker.trajectory.waypoints, initial_yaw=np.pi / 2),
         )
     ]
     f = Simulator(spec, Rig(), seed=1).frame(0)
     box_px = f.ids == PERSON_ID0 + CARRIED
     assert box_px.sum() > 30
-    _check_box(f)  # the carried object's pixels count in the tight box
+    _check_box(f)  # the tight box of the body's pixels
+    x, w = f.box_xywh[0], f.box_xywh[2]
+    cols = np.flatnonzero(box_px.any(0))
+    assert cols[0] < x or cols[-1] + 1 > x + w  # seen from the side, it sticks out of the box
     assert float(np.median(f.temp_c[box_px])) < 25.0  # near the 21 °C air, not the body
     face = f.ids == PERSON_ID0
     assert float(f.temp_c[face].max()) - float(np.percentile(f.temp_c[face], 5)) > 4.0

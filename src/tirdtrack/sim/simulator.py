@@ -442,14 +442,18 @@ class Simulator:
         if self._mirror_gain > 0 and posed:
             self._add_floor_reflections(grid, static, front, posed, L, temp)
         vis = np.zeros(grid.shape, bool)
-        vis.ravel()[idx[pid < 100]] = True
+        # The target is its body: a carried bag or box (near the air's temperature, often
+        # invisible in the thermal image) is drawn and occludes, but is not in the box.
+        vis.ravel()[idx[pid < N_PARTS]] = True
         return {
             "ids": ids,
             "depth": depth,
             "L": L,
             "temp": temp,
             "vis": vis,
-            "alone_px": int(np.count_nonzero(alone.ids >= 0)),
+            "alone_px": int(
+                np.count_nonzero((alone.ids >= 0) & (alone.ids < PERSON_ID0 + N_PARTS))
+            ),
             "T_wc": T_wc,
             "posed": posed,
             "behind": static_L,

@@ -40,6 +40,7 @@ from tirdtrack.sim import SIM_VERSION
 
 from .lidar import POINT_DTYPE, RAW_POINT_DTYPE
 from .parallel import map_frames
+from .people import N_PARTS
 from .radiometry import AgcState, tir_encoding
 from .scenarios import build_scenario, suite_plan
 from .simulator import PERSON_ID0, Rig, SimFrame, Simulator
@@ -63,8 +64,8 @@ def others_boxes(ids: np.ndarray, n_others: int) -> np.ndarray:
     (people are ``PERSON_ID0 + 100·k + part``), NaN where fewer than :data:`OTHER_MIN_PX` of
     their pixels are visible."""
     out = np.full((n_others, 4), np.nan, np.float32)
-    person = (ids - PERSON_ID0) // 100  # k for people's pixels
-    person = np.where(ids >= PERSON_ID0, person, -1)
+    person = (ids - PERSON_ID0) // 100  # k for people's pixels (their bodies: not what they carry)
+    person = np.where((ids >= PERSON_ID0) & ((ids - PERSON_ID0) % 100 < N_PARTS), person, -1)
     for k in range(1, n_others + 1):
         mask = person == k
         if np.count_nonzero(mask) < OTHER_MIN_PX:
