@@ -67,3 +67,24 @@ def test_low_contrast_is_a_warm_room_with_insulated_clothing() -> None:
     assert 29.5 <= spec.scene.ambient_c <= 31.5
     assert t.upper_c - spec.scene.ambient_c < 1.5
     assert spec.contrast_k[1] <= 2.5
+
+
+def test_some_stops_are_bends_and_are_tagged() -> None:
+    """Version 4 turns about half of the sit stops into bends, tagged ``bending``, without a
+    seat (nothing to sit on is needed) and without changing the rest of the scene."""
+    from tirdtrack.sim.scenarios import build_scenario
+
+    bends = sits = 0
+    for seed in range(60):
+        spec = build_scenario("walk", seed, 10.0)
+        traj = spec.scene.people[0].trajectory
+        assert not (traj.sit_intervals and traj.bend_intervals)
+        if traj.bend_intervals:
+            bends += 1
+            assert "bending" in spec.tags
+            ((a, b),) = traj.bend_intervals
+            assert b - a == pytest.approx(2.5) and traj.pose((a + b) / 2).bend == 1.0
+        if traj.sit_intervals:
+            sits += 1
+            assert "sitting" in spec.tags
+    assert bends >= 3 and sits >= 3
