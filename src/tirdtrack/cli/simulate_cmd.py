@@ -95,17 +95,11 @@ def run(args: argparse.Namespace) -> int:
     if workers < 1:
         raise ValueError(f"simulate: --workers must be >= 1, got {workers}")
 
+    # What every sequence is written with, one sequence or a suite.
+    options = {"rgb": args.rgb, "raw": args.raw, "tir": args.tir, "workers": workers}
     if args.suite:
         paths = simulate_suite(
-            args.out,
-            args.suite,
-            args.seed,
-            args.sequences,
-            args.frames,
-            rgb=args.rgb,
-            raw=args.raw,
-            tir=args.tir,
-            workers=workers,
+            args.out, args.suite, args.seed, args.sequences, args.frames, **options
         )
         sys.stdout.write(f"wrote {len(paths)} sequences and {args.out / 'list.txt'}\n")
         return 0
@@ -113,15 +107,6 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(
             f"simulate: unknown scenario {args.scenario!r}; expected one of {', '.join(SCENARIOS)}"
         )
-    path = simulate_sequence(
-        args.out,
-        args.scenario,
-        args.seed,
-        args.frames,
-        rgb=args.rgb,
-        raw=args.raw,
-        tir=args.tir,
-        workers=workers,
-    )
+    path = simulate_sequence(args.out, args.scenario, args.seed, args.frames, **options)
     sys.stdout.write(f"wrote {path}\n")
     return 0
