@@ -33,6 +33,18 @@ def test_suites_never_share_a_seed() -> None:
         sequence_seed("holdout", 0, 0)
 
 
+@pytest.mark.parametrize("seed", [22, 49, 358])
+def test_side_by_side_fits_a_narrow_corridor(seed: int) -> None:
+    # These seeds draw a corridor narrower than twice the pair's gap (they raised before): the
+    # pair walks closer, both inside the walls.
+    spec = build_scenario("side_by_side", seed, 2.4)
+    y_lo, y_hi = spec.scene.room.lo[1], spec.scene.room.hi[1]
+    assert 0.0 < spec.params["gap_m"] <= 0.45 * (y_hi - y_lo) + 0.005  # (rounded to cm)
+    for person in spec.scene.people[:2]:
+        y = person.trajectory.waypoints[:, 2]
+        assert np.all((y > y_lo) & (y < y_hi))
+
+
 def test_unknown_scenario_is_rejected() -> None:
     with pytest.raises(ValueError, match="moonwalk"):
         build_scenario("moonwalk", 0, 1.0)

@@ -766,6 +766,9 @@ def _side_by_side(rng: np.random.Generator, duration: float) -> ScenarioSpec:
     speed = float(rng.uniform(0.7, 1.4))
     gap = float(rng.uniform(0.55, 0.95)) * (1 if rng.random() < 0.5 else -1)
     y_lo, y_hi = room.y_lo + abs(gap), room.y_hi - abs(gap)
+    if y_lo > y_hi:  # a corridor too narrow for this gap (a few seeds in 400): walk closer
+        gap = float(np.copysign(0.45 * (room.y_hi - room.y_lo), gap))
+        y_lo, y_hi = room.y_lo + abs(gap), room.y_hi - abs(gap)
     wp = _wander(rng, duration, x_lo, x_hi, y_lo, y_hi, speed, pause_p=0.3)
     target = random_person(rng, amb)
     # The companion: similar build and clothing (a pair of friends or colleagues).
