@@ -144,9 +144,15 @@ def test_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     )
 
 
-def test_ego_motion_raw_log_converts_with_its_odometry(tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    ("scenario", "seed"),
+    [("ego_motion", 3), ("handheld", 0)],  # handheld seed 0: walking, the head rolls and pitches
+)
+def test_moving_raw_log_converts_with_its_odometry(
+    tmp_path: Path, scenario: str, seed: int
+) -> None:
     seq = tmp_path / "seq"
-    args = ["simulate", "--scenario", "ego_motion", "--seed", "3", "--frames", "4"]
+    args = ["simulate", "--scenario", scenario, "--seed", str(seed), "--frames", "4"]
     assert main([*args, "--out", str(seq), "--raw"]) == 0
     conv = tmp_path / "converted"
     raw = seq / "raw"
@@ -169,10 +175,15 @@ def test_ego_motion_raw_log_converts_with_its_odometry(tmp_path: Path) -> None:
     for i in range(4):
         da, db = a.load("depth", i), b.load("depth", i)
         both = (da > 0) & (db > 0)
-        # Deskewed by convert's general interpolation instead of the closed form: same points,
-        # millimetre differences at most.
+        # Deskewed by convert's general interpolation of the 5 ms odometry instead of the
+        # simulator's exact poses: the same points, millimetre differences; under the hand's
+        # tremor a point or two on a depth edge lands in the next pixel (one in 1,000 at most).
         assert both.sum() > 0.97 * max((da > 0).sum(), (db > 0).sum())
-        assert float(np.abs(da[both] - db[both]).max()) < 0.01
+        err = np.abs(da[both] - db[both])
+        assert float(np.median(err)) <= 0.001
+        assert np.count_nonzero(err > 0.003) <= (
+            0 if scenario == "ego_motion" else 0.001 * err.size
+        )
 
 
 def _tree(root: Path) -> dict[str, bytes]:

@@ -19,8 +19,9 @@ def add_parser(
         name,
         help=help_text,
         description=(
-            "Simulate a thermal camera (256x192, 25 fps) and a Velodyne VLP-16 on a robot in an "
-            "indoor room with walking people, and write the sequence in the project format (raw "
+            "Simulate a thermal camera (256x192, 25 fps) and a Velodyne VLP-16 on a robot, a mast, "
+            "a drone or in the hand, indoors or outdoors, with walking, sitting and bending "
+            "people, and write the sequence in the project format (raw "
             "16-bit thermal, projected LiDAR depth, dense true depth, tight boxes from the "
             "object-id buffer). The same command twice gives byte-identical files."
         ),
@@ -42,7 +43,7 @@ def add_parser(
         type=int,
         default=18,
         metavar="N",
-        help="sequences in a suite (default 18: every scenario twice)",
+        help="sequences in a suite (default 18; every scenario appears before any repeats)",
     )
     p.add_argument("--out", type=Path, metavar="DIR", help="output sequence or dataset folder")
     p.add_argument(

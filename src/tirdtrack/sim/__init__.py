@@ -25,5 +25,8 @@ Nothing is imported here, so ``import tirdtrack.sim`` stays free.
 #: 4: as 3, plus glasses, carried objects (backpack, shoulder bag, bag in
 #: hand, box), bending down (half of the stops that used to be sits) and the bolometer's lag
 #: (moving people and a turning camera streak over a 7–14 ms time constant); the scenes are
-#: otherwise version 3's.
-SIM_VERSION = 4
+#: otherwise version 3's;
+#: 5: as 4, plus the ``handheld`` scenario (a camera, or camera + LiDAR rig, held in the hand:
+#: sway, tremor, the carrier's gait); every other scenario renders as in version 4, but suites
+#: hold the new scenario, so their sequences differ.
+SIM_VERSION = 5

@@ -182,6 +182,8 @@ class _Plan:
     heat_sources: float = 0.5
     extra: list[tuple[AABB, Material]] = field(default_factory=list)
     viewpoint: dict[str, float] = field(default_factory=dict)
+    #: a camera in the hand: :class:`~.handheld.Handheld`'s fields (SIM_VERSION 5)
+    handheld: dict[str, float] = field(default_factory=dict)
 
 
 def _assemble(
@@ -254,6 +256,9 @@ def _assemble(
     if plan.viewpoint:
         camera["viewpoint"] = dict(plan.viewpoint)
         p.update({k: round(v, 3) for k, v in plan.viewpoint.items()})
+    if plan.handheld:
+        camera["handheld"] = dict(plan.handheld)
+        p.update({f"hand_{k}": round(v, 3) for k, v in plan.handheld.items() if k != "seed"})
     return ScenarioSpec(name, scene, plan.robot, tags, p, contrast_k, camera)
 
 
@@ -855,6 +860,70 @@ def _elevated(rng: np.random.Generator, duration: float) -> ScenarioSpec:
     return _assemble("elevated", plan, rng, ("elevated", "small_target"), {}, (1.5, 15.0))
 
 
+def _hand_motion(rng: np.random.Generator) -> dict[str, float]:
+    """One person's way of holding a camera (:class:`~.handheld.Handheld`'s fields)."""
+    return {
+        "sway_yaw_deg": float(rng.uniform(0.3, 1.5)),
+        "sway_pitch_deg": float(rng.uniform(0.3, 1.2)),
+        "sway_roll_deg": float(rng.uniform(0.2, 1.0)),
+        "tremor_deg": float(rng.uniform(0.03, 0.15)),
+        "bob_m": float(rng.uniform(0.01, 0.03)),
+        "step_hz": float(rng.uniform(1.6, 2.1)),
+        "seed": int(rng.integers(1 << 31)),
+    }
+
+
+def _handheld(rng: np.random.Generator, duration: float) -> ScenarioSpec:
+    """Someone films the target with a camera in the hand, or carries a handheld SLAM rig
+    (camera and LiDAR on one plate) at 1.2–1.7 m: standing (45 %) or walking after the target."""
+    walking = rng.random() < 0.55
+    speed = float(rng.uniform(0.8, 1.4))
+    sits: tuple = ()
+    bends: tuple = ()
+    if walking:
+        length = max(20.0, duration * speed + 8.0)
+        if rng.random() < 0.5:
+            room, amb = _common(rng, outdoor_p=1.0, length_m=length)
+        else:
+            room, amb = _common(rng, "corridor" if rng.random() < 0.6 else "classroom", length)
+        # The target leads down the area, weaving; the carrier keeps 2.5–4.5 m behind.
+        y_lo, y_hi = max(room.y_lo, -2.5), min(room.y_hi, 2.5)
+        pts = [np.array([3.0, 0.0])]
+        while len(pts) < 60:
+            nx = pts[-1][0] + float(rng.uniform(1.5, 3.0))
+            if nx > room.x_hi - 1.0:
+                nx = float(rng.uniform(3.0, 5.0))  # turn round and come back
+            pts.append(np.array([nx, float(rng.uniform(y_lo, y_hi))]))
+        traj = Trajectory(_extend(_walk_through(pts, speed, rng, 0.15), duration + 1))
+        robot = _follow(traj, duration + 1.0, float(rng.uniform(2.5, 4.5)), 1.5)
+    else:
+        room, amb = _common(rng)
+        wp = _wander(rng, duration, 2.5, _far(room, 9.0), room.y_lo, room.y_hi, speed)
+        wp, sits = _maybe_sit(rng, wp, 0.25)
+        sits, bends = _sit_or_bend(sits)
+        traj = Trajectory(_extend(wp, duration + 1), sits, bends)
+        robot = RobotPath.static()
+    plan = _Plan(
+        room,
+        amb,
+        (random_person(rng, amb), traj),
+        robot=robot,
+        clutter=0.4,
+        viewpoint={
+            "camera_height_m": float(rng.uniform(1.2, 1.7)),
+            "camera_pitch_deg": float(rng.uniform(-2.0, 8.0)),
+        },
+        handheld=_hand_motion(rng),
+    )
+    if rng.random() < 0.5:
+        plan.others.append(_distractor(rng, duration, amb, room))
+    tags = ("handheld", "camera_motion") + (("ego_motion",) if walking else ())
+    tags += (("sitting",) if sits else ()) + (("bending",) if bends else ())
+    return _assemble(
+        "handheld", plan, rng, tags, {"walking": walking, "speed_mps": round(speed, 3)}, (1.5, 15.0)
+    )
+
+
 SCENARIOS: dict[str, Scenario] = {
     s.name: s
     for s in (
@@ -917,6 +986,12 @@ SCENARIOS: dict[str, Scenario] = {
             "camera 3–10 m up (or a drone's 10–22 m) looking down on a park, street or plaza; "
             "small walking people",
             _elevated,
+        ),
+        Scenario(
+            "handheld",
+            "the camera (or a handheld camera + LiDAR rig) is held in the hand at 1.2–1.7 m: "
+            "sway, tremor and, when its carrier walks after the target, the gait's bob and roll",
+            _handheld,
         ),
     )
 }

@@ -36,6 +36,7 @@ from tirdtrack.core.transforms import RigidTransform, rot_x, rot_z
 from tirdtrack.io.pointcloud import PointCloud
 
 from . import motion_blur
+from .handheld import Handheld, euler_zyx, gait_factor
 from .lidar import N_SECTORS, POINT_DTYPE, SECTOR_DEG, Vlp16
 from .people import CARRIED, HEAD, N_PARTS
 from .radiometry import AgcState, ThermalSensor, radiance_to_temp_c, scene_radiance
@@ -70,7 +71,9 @@ class Rig:
         parallax_filter: the depth pipeline's (``convert.depth``) for the dataset's depth maps.
         vary_camera: apply the scenario's per-sequence camera variation (focus, noise, fixed
             pattern, AGC style; ``ScenarioSpec.camera``) on top of ``thermal``. A scenario's
-            viewpoint (an elevated mounting) applies either way.
+            viewpoint (an elevated mounting, a camera in the hand) applies either way.
+        handheld: the sensor head is held in the hand (:mod:`.handheld`: sway, tremor, gait);
+            ``None``: rigidly mounted on the robot.
     """
 
     width: int = 256
@@ -86,12 +89,15 @@ class Rig:
     thermal: ThermalSensor = field(default_factory=ThermalSensor)
     vary_camera: bool = True
     agc: dict = field(default_factory=dict)
+    handheld: Handheld | None = None
 
     def for_scenario(self, camera: dict) -> Rig:
         """This rig with a scenario's camera (``ScenarioSpec.camera``) applied."""
         rig = self
         if camera.get("viewpoint"):
             rig = replace(rig, **camera["viewpoint"])
+        if camera.get("handheld"):
+            rig = replace(rig, handheld=Handheld(**camera["handheld"]))
         if self.vary_camera and camera.get("thermal"):
             rig = replace(rig, thermal=replace(rig.thermal, **camera["thermal"]))
         if self.vary_camera and camera.get("agc"):
@@ -148,6 +154,7 @@ class Rig:
             },
             "agc": dict(self.agc),
             "vary_camera": self.vary_camera,
+            **({"handheld": self.handheld.to_dict()} if self.handheld else {}),
         }
 
 
@@ -222,6 +229,9 @@ class Simulator:
         self.T_base_cam = self.rig.T_base_cam()
         self.T_base_lidar = self.rig.T_base_lidar()
         self.T_cam_lidar = self.rig.T_cam_lidar()
+        self._hand = self.rig.handheld
+        #: nothing moves the sensors (a standing robot, a mounted rig): static renders are cached
+        self._still = spec.robot.is_static and self._hand is None
         #: The dataset's depth maps: sparse, within the LiDAR's range (``convert.depth``).
         # The depth image keeps what a dataset can store (uint16 mm, 65 m), as `tirdtrack convert`
         # does with a recorded log; the raw cloud (`lidar_xyz`) keeps the VLP-16's full 100 m.
@@ -265,7 +275,37 @@ class Simulator:
     # -- camera ------------------------------------------------------------------------------------
     def T_world_cam(self, t_s: float) -> RigidTransform:  # noqa: N802
         x, y, yaw = self.spec.robot.poses(t_s)
-        return _pose_transform(x, y, yaw) @ self.T_base_cam
+        T_wb = _pose_transform(x, y, yaw)
+        if self._hand is None:
+            return T_wb @ self.T_base_cam
+        R_h, d_h = self._head(np.array([t_s]))
+        T_bc = self.T_base_cam
+        return T_wb @ RigidTransform(R_h[0] @ T_bc.R, T_bc.t + d_h[0])
+
+    def _head(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The hand's motion of the sensor head at times ``t_s`` (``(n,)`` s): ``(n, 3, 3)``
+        rotations and ``(n, 3)`` displacements in base axes, about the camera's optical centre."""
+        robot = self.spec.robot
+        gait = gait_factor(lambda t: robot.poses(t)[..., :2], t_s)
+        return self._hand.offsets(t_s, gait)
+
+    def _lidar_frames(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Full LiDAR poses at times ``t_s``: ``(n, 3, 3)`` rotations ``R_world_lidar`` and
+        ``(n, 3)`` origins (a hand-held head rolls and pitches; a mounted one only yaws)."""
+        t = np.atleast_1d(np.asarray(t_s, dtype=np.float64))
+        P = self.spec.robot.poses(t)
+        zero = np.zeros(len(t))
+        Rz = euler_zyx(P[:, 2], zero, zero)
+        centre = self.T_base_cam.t  # the optical centre: the head's pivot
+        off = self.T_base_lidar.t - centre
+        if self._hand is None:
+            R_h, d_h = np.broadcast_to(np.eye(3), (len(t), 3, 3)), np.zeros((len(t), 3))
+        else:
+            R_h, d_h = self._head(t)
+        p_base = centre + d_h + R_h @ off
+        org = np.einsum("nij,nj->ni", Rz, p_base)
+        org[:, :2] += P[:, :2]
+        return Rz @ R_h, org
 
     def _camera_grid(self, T_wc: RigidTransform) -> RayGrid:
         d = self._dirs_cam @ T_wc.R.T
@@ -378,7 +418,7 @@ class Simulator:
             grid = self._grid_cache
         else:
             grid = self._camera_grid(T_wc)
-            if self.spec.robot.is_static:
+            if self._still:
                 self._grid_cache = grid
         if self._static_cache is not None:
             static, static_depth, static_temp, static_L = self._static_cache
@@ -387,7 +427,7 @@ class Simulator:
             # The sky has no depth (outdoor scenes): 0, as for "nothing" in depth maps.
             hit = np.isfinite(static.t) & ~self._tables["sky"][np.maximum(static.ids, 0)]
             static_depth = np.where(hit, static.t, 0).astype(np.float32)
-            if self.spec.robot.is_static:
+            if self._still:
                 self._static_cache = (static, static_depth, static_temp, static_L)
         people = self.spec.scene.people
         posed = [p.primitives(t_s) for p in people]
@@ -589,24 +629,37 @@ class Simulator:
         t_ns, az = L.firing_grid(k0, k1)
         dL = L.directions(az)
         zoff = L.ring_z_offsets_m()[:, None]
-        # The robot's pose per firing sequence: a driving robot smears a sweep as a real one does.
-        yaw, org = self._lidar_poses(t_ns[0] * 1e-9)
-        c, s = np.cos(yaw)[None], np.sin(yaw)[None]
-        dx = (c * dL[..., 0] - s * dL[..., 1]).astype(np.float32)
-        dy = (s * dL[..., 0] + c * dL[..., 1]).astype(np.float32)
-        dz = dL[..., 2].astype(np.float32)
-        static = self.spec.robot.is_static
-        shape = dx.shape
-        ox = np.broadcast_to(org[None, :, 0], shape).astype(np.float32)
-        oy = np.broadcast_to(org[None, :, 1], shape).astype(np.float32)
-        oz = (org[None, :, 2] + zoff).astype(np.float32)
+        static = self._still
+        if self._hand is None:
+            # The robot's pose per firing sequence: a driving robot smears a sweep as a real one
+            # does.
+            yaw, org = self._lidar_poses(t_ns[0] * 1e-9)
+            c, s = np.cos(yaw)[None], np.sin(yaw)[None]
+            dx = (c * dL[..., 0] - s * dL[..., 1]).astype(np.float32)
+            dy = (s * dL[..., 0] + c * dL[..., 1]).astype(np.float32)
+            dz = dL[..., 2].astype(np.float32)
+            shape = dx.shape
+            ox = np.broadcast_to(org[None, :, 0], shape).astype(np.float32)
+            oy = np.broadcast_to(org[None, :, 1], shape).astype(np.float32)
+            oz = (org[None, :, 2] + zoff).astype(np.float32)
+            mid = len(yaw) // 2
+            R_wl = rot_z(float(yaw[mid]))
+        else:
+            # A hand-held head: every firing has its own full orientation (the rings' vertical
+            # offsets tilt with it).
+            R_f, org = self._lidar_frames(t_ns[0] * 1e-9)
+            d = np.einsum("nij,rnj->rni", R_f, dL)
+            o = org[None] + zoff[..., None] * R_f[None, :, :, 2]
+            dx, dy, dz = (np.ascontiguousarray(d[..., i], dtype=np.float32) for i in range(3))
+            ox, oy, oz = (np.ascontiguousarray(o[..., i], dtype=np.float32) for i in range(3))
+            shape = dx.shape
+            mid = len(org) // 2
+            R_wl = R_f[mid]
         t_mid = L.sector_mid_ns(sweep, sector) * 1e-9
-        mid = len(yaw) // 2
         ac = np.deg2rad(L.cut_deg + SECTOR_DEG * (sector + 0.5)) + 0.0
         zp = np.array([np.cos(ac), -np.sin(ac), 0.0])
         yp = np.array([0.0, 0.0, -1.0])
         R_pl = np.stack([np.cross(yp, zp), yp, zp])
-        R_wl = rot_z(float(yaw[mid]))
         # Per-ray origins move with the robot within the sector: pad the culling rectangles.
         grid = RayGrid(
             dx,
@@ -671,8 +724,14 @@ class Simulator:
 
         ``p' = T_world_lidar(t)⁻¹ · T_world_lidar(t_i) · p`` with the robot's true planar pose;
         the same operation as ``convert.sync``'s deskew, done in closed form for a planar pose
-        (that one interpolates general 3-D rotations, ~50× slower for 5,000 firing times).
+        (that one interpolates general 3-D rotations, ~50× slower for 5,000 firing times); a
+        hand-held head's full poses are applied as matrices.
         """
+        if self._hand is not None:
+            R_i, o_i = self._lidar_frames((t_ns + dt_ns) * 1e-9)
+            R_n, o_n = self._lidar_frames(np.array([t_ns * 1e-9]))
+            w = np.einsum("nij,nj->ni", R_i, xyz.astype(np.float64)) + (o_i - o_n[0])
+            return (w @ R_n[0]).astype(np.float32)  # R_nᵀ · w
         yaw_i, org_i = self._lidar_poses((t_ns + dt_ns) * 1e-9)
         yaw_f, org_f = self._lidar_poses(np.array([t_ns * 1e-9]))
         c, s_ = np.cos(yaw_i), np.sin(yaw_i)
@@ -719,7 +778,7 @@ class Simulator:
         cam_model = self.camera
         T_wc = cam["T_wc"]
         T_cw = T_wc.inverse()
-        if self.spec.robot.is_static:
+        if self._still:
             T_cw0, d_cam = T_cw, np.zeros(2)
         else:
             T_cw0 = self.T_world_cam(t_s - tau).inverse()
@@ -805,7 +864,7 @@ class Simulator:
         if synced is None:
             synced = next(iter(self.synced([index])))
         xyz_l = synced.xyz
-        if not self.spec.robot.is_static and len(xyz_l):
+        if not self._still and len(xyz_l):
             xyz_l = self._deskew(xyz_l, synced.dt_ns, t_ns)
         depth = cloud_to_depth(xyz_l, self.camera, self.T_cam_lidar, self.depth_options).depth_m
         if self.rgb_lighting is not None:

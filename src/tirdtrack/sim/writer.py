@@ -311,17 +311,31 @@ def _write_raw(raw: Path, sim: Simulator, n_frames: int, t_ns: list[int]) -> Non
 def _write_odometry(path: Path, sim: Simulator, t_ns: list[int]) -> None:
     """True LiDAR poses ``T_world_lidar`` (TUM layout ``t_ns x y z qx qy qz qw``) for deskewing.
 
-    Sampled at the robot path's own waypoints (it is linear between them), every 5 ms for a robot
-    that stands, over the frames' span plus one sweep each side.
+    Sampled at the robot path's own waypoints (it is linear between them) and every 5 ms, over
+    the frames' span plus one sweep each side.
     """
     lo, hi = t_ns[0] - 150_000_000, t_ns[-1] + 150_000_000
     wp_ns = np.rint(np.asarray(sim.spec.robot.waypoints)[:, 0] * 1e9).astype(np.int64)
     grid = np.arange(lo, hi + 1, 5_000_000, dtype=np.int64)
     stamps = np.unique(np.concatenate([grid, wp_ns[(wp_ns > lo) & (wp_ns < hi)]]))
-    yaw, org = sim._lidar_poses(stamps * 1e-9)
     lines = ["# t_ns x y z qx qy qz qw  (T_world_lidar, simulator ground truth)"]
-    for t, a, (x, y, z) in zip(stamps.tolist(), yaw.tolist(), org.tolist(), strict=True):
-        lines.append(f"{t} {x:.6f} {y:.6f} {z:.6f} 0 0 {np.sin(a / 2):.9f} {np.cos(a / 2):.9f}")
+    if sim.rig.handheld is not None:
+        # A hand-held head rolls and pitches: full quaternions (the 5 ms grid samples its
+        # fastest motion, the 6–12 Hz tremor, finely enough for linear interpolation).
+        from scipy.spatial.transform import Rotation
+
+        R, org = sim._lidar_frames(stamps * 1e-9)
+        quat = Rotation.from_matrix(R).as_quat()  # x, y, z, w
+        # One hemisphere along the path (q and −q are one rotation; interpolation wants neighbours)
+        same = np.sum(quat[1:] * quat[:-1], axis=1) >= 0
+        quat[1:] *= np.cumprod(np.where(same, 1.0, -1.0))[:, None]
+        for t, (x, y, z), q in zip(stamps.tolist(), org.tolist(), quat.tolist(), strict=True):
+            qs = " ".join(f"{v:.9f}" for v in q)
+            lines.append(f"{t} {x:.6f} {y:.6f} {z:.6f} {qs}")
+    else:
+        yaw, org = sim._lidar_poses(stamps * 1e-9)
+        for t, a, (x, y, z) in zip(stamps.tolist(), yaw.tolist(), org.tolist(), strict=True):
+            lines.append(f"{t} {x:.6f} {y:.6f} {z:.6f} 0 0 {np.sin(a / 2):.9f} {np.cos(a / 2):.9f}")
     path.write_text("\n".join(lines) + "\n")
 
 
