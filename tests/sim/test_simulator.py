@@ -54,7 +54,11 @@ def test_every_scenario_renders(name: str) -> None:
             # Outdoors the sky has no depth and no LiDAR return; an elevated camera looks down
             # below the VLP-16's ±15° (few or no points in the image), but sees ground.
             sky = f.depth_true_m == 0
-            assert not sky.any() or float(np.median(temp[sky])) < spec.scene.ambient_c - 2.0
+            sky_c = float(np.median(temp[sky])) if sky.any() else None
+            if sky_c is not None and spec.scene.weather.active:
+                assert abs(sky_c - spec.scene.ambient_c) < 5.0  # fog or low cloud: near the air
+            elif sky_c is not None:
+                assert sky_c < spec.scene.ambient_c - 2.0
             assert float((f.depth_m > 0).mean()) < 0.3
             if elevated:
                 assert float(sky.mean()) < 0.5

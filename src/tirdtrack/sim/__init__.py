@@ -28,5 +28,8 @@ Nothing is imported here, so ``import tirdtrack.sim`` stays free.
 #: otherwise version 3's;
 #: 5: as 4, plus the ``handheld`` scenario (a camera, or camera + LiDAR rig, held in the hand:
 #: sway, tremor, the carrier's gait); every other scenario renders as in version 4, but suites
-#: hold the new scenario, so their sequences differ.
-SIM_VERSION = 5
+#: hold the new scenario, so their sequences differ;
+#: 6: as 5, plus the ``weather`` scenario (fog, rain or a fire's smoke: the thermal image seen
+#: through the medium, the LiDAR's shrinking reach and its echoes of the droplets); the other
+#: scenarios render as in version 5.
+SIM_VERSION = 6

@@ -30,6 +30,7 @@ class _RenderedScene(Protocol):
     does not import the simulator that imports it)."""
 
     _dirs_cam: np.ndarray
+    _ray_len: np.ndarray
     _tables: Any
     spec: Any
 
@@ -96,6 +97,13 @@ def render_rgb(
     img[emits] = light_scale * 3.0
     if window > 0:
         img[ids == 1] = window  # the far wall (x-hi face) is a bright window
+    weather = scene.weather
+    if weather.active:
+        # The medium scatters the scene's light back along every ray (airlight): far things
+        # fade to a veil at the scene's median brightness (Koschmieder).
+        r = np.where(depth > 0, depth * sim._ray_len, np.inf)
+        tau = np.exp(-weather.beta_vis * r).astype(np.float32)[..., None]
+        img = tau * img + (1 - tau) * np.float32(0.8 * np.median(shade))
     # Auto-exposure: the gain lifts the signal and the read noise alike, so a dark scene turns
     # into noise rather than into a clean but dim image.
     img = img * gain

@@ -28,6 +28,7 @@ from .scene import (
     finalize,
     room_box,
 )
+from .weather import Weather, damp_scene
 
 __all__ = [
     "SCENARIOS",
@@ -184,6 +185,9 @@ class _Plan:
     viewpoint: dict[str, float] = field(default_factory=dict)
     #: a camera in the hand: :class:`~.handheld.Handheld`'s fields (SIM_VERSION 5)
     handheld: dict[str, float] = field(default_factory=dict)
+    #: fog, rain or smoke (SIM_VERSION 6): :class:`~.weather.Weather`'s fields, plus ``damp``
+    #: and ``sky_offset_k`` for :func:`~.weather.damp_scene`
+    weather: dict[str, Any] = field(default_factory=dict)
 
 
 def _assemble(
@@ -228,6 +232,12 @@ def _assemble(
             heat_sources=plan.heat_sources,
         )
     scene.objects.extend(plan.extra)
+    if plan.weather:
+        w = dict(plan.weather)
+        damp, sky_offset = w.pop("damp"), w.pop("sky_offset_k")
+        scene.weather = Weather(**w)
+        damp_scene(scene, damp, sky_offset)
+        tags = (*tags, scene.weather.kind)
     # Seated people need something to sit on.
     for _spec, traj in [plan.target, *plan.others]:
         for t0, _ in traj.sit_intervals:
@@ -256,6 +266,13 @@ def _assemble(
     if plan.viewpoint:
         camera["viewpoint"] = dict(plan.viewpoint)
         p.update({k: round(v, 3) for k, v in plan.viewpoint.items()})
+    if plan.weather:
+        p.update(
+            {
+                f"weather_{k}": (round(v, 3) if isinstance(v, float) else v)
+                for k, v in plan.weather.items()
+            }
+        )
     if plan.handheld:
         camera["handheld"] = dict(plan.handheld)
         p.update({f"hand_{k}": round(v, 3) for k, v in plan.handheld.items() if k != "seed"})
@@ -924,6 +941,66 @@ def _handheld(rng: np.random.Generator, duration: float) -> ScenarioSpec:
     )
 
 
+def _weather(rng: np.random.Generator, duration: float) -> ScenarioSpec:
+    """Fog (50 %) or rain (25 %) outdoors, or a fire's smoke indoors (25 %): the target wanders
+    2.5–12 m ahead through the medium (:mod:`.weather`)."""
+    kind = str(rng.choice(["fog", "fog", "rain", "smoke"]))
+    if kind == "smoke":
+        room, amb = _common(rng, outdoor_p=0.0)
+        amb += float(rng.uniform(2.0, 8.0))  # air warmed by the fire
+        # Smoke's sub-micron particles blind the visible and the LiDAR long before the LWIR.
+        w = {
+            "visibility_m": float(rng.uniform(3.0, 20.0)),
+            "ir_ratio": float(rng.uniform(0.02, 0.1)),
+        }
+        w |= {"backscatter": float(rng.uniform(0.05, 0.15)), "damp": 1.0, "sky_offset_k": 0.0}
+    else:
+        room, amb = _common(rng, outdoor_p=1.0)
+        if kind == "fog":  # cool, still air; visual range 40–400 m
+            amb = float(rng.uniform(-2.0, 14.0))
+            vis = float(np.exp(rng.uniform(np.log(40.0), np.log(400.0))))
+            w = {"visibility_m": vis, "ir_ratio": float(rng.uniform(0.3, 1.0))}
+            w |= {
+                "backscatter": float(rng.uniform(0.02, 0.06)),
+                "damp": float(rng.uniform(0.25, 0.5)),
+            }
+            w["sky_offset_k"] = float(rng.uniform(0.5, 2.0))
+        else:  # rain: large drops, little extinction over tens of metres, low clouds
+            amb = float(rng.uniform(2.0, 20.0))
+            w = {
+                "visibility_m": float(rng.uniform(500.0, 3000.0)),
+                "ir_ratio": float(rng.uniform(0.7, 1.0)),
+            }
+            w |= {
+                "backscatter": float(rng.uniform(0.001, 0.005)),
+                "damp": float(rng.uniform(0.35, 0.6)),
+            }
+            w["sky_offset_k"] = float(rng.uniform(2.0, 5.0))
+    speed = float(rng.uniform(0.7, 1.4))
+    wp = _wander(rng, duration, 2.5, min(_far(room, 9.0), 12.0), room.y_lo, room.y_hi, speed)
+    target = random_person(rng, amb)
+    if kind != "smoke":  # wet clothing and hair drift towards the air's temperature
+        k = float(rng.uniform(0.6, 0.85))
+        wet = {
+            f: amb + k * (getattr(target, f) - amb)
+            for f in ("upper_c", "lower_c", "shin_c", "hair_c")
+        }
+        target = replace(target, **wet)
+    plan = _Plan(
+        room, amb, (target, Trajectory(_extend(wp, duration + 1))), weather={"kind": kind, **w}
+    )
+    if rng.random() < 0.5:
+        plan.others.append(_distractor(rng, duration, amb, room))
+    return _assemble(
+        "weather",
+        plan,
+        rng,
+        ("weather", "low_visibility"),
+        {"speed_mps": round(speed, 3)},
+        (-3.0, 12.0),
+    )
+
+
 SCENARIOS: dict[str, Scenario] = {
     s.name: s
     for s in (
@@ -992,6 +1069,12 @@ SCENARIOS: dict[str, Scenario] = {
             "the camera (or a handheld camera + LiDAR rig) is held in the hand at 1.2–1.7 m: "
             "sway, tremor and, when its carrier walks after the target, the gait's bob and roll",
             _handheld,
+        ),
+        Scenario(
+            "weather",
+            "fog or rain outdoors, or a fire's smoke indoors: thermal contrast fades with range, "
+            "the LiDAR's reach shrinks and the medium echoes near the sensor",
+            _weather,
         ),
     )
 }

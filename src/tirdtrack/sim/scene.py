@@ -23,6 +23,7 @@ import numpy as np
 
 from .people import Person
 from .raycast import AABB, Capsule, Ellipsoid, Primitive, RoomShell
+from .weather import Weather
 
 __all__ = [
     "OUTDOOR_KINDS",
@@ -95,6 +96,8 @@ class Material:
     temp_min_c: float = -100.0
     #: the sky: no depth, no LiDAR return
     sky: bool = False
+    #: heated from inside (radiators, engines, screens, lamps): weather does not cool it
+    heat_source: bool = False
 
 
 @dataclass
@@ -116,6 +119,8 @@ class Scene:
     reflected_c: float | None = None
     #: outdoor daylight for the visible rendering (0 indoors and at night, up to 1 at midday)
     daylight: float = 0.0
+    #: the medium between sensors and surfaces (fog, rain, smoke; SIM_VERSION 6)
+    weather: Weather = field(default_factory=Weather)
     _tables: dict | None = field(default=None, repr=False)
 
     @property
@@ -210,7 +215,9 @@ def _heat(
     refl: float = 0.4,
     rgb: tuple[float, float, float] = (0.3, 0.3, 0.3),
 ) -> Material:
-    return Material(name, float(rng.uniform(lo, hi)), eps, refl, 0.4, 0.0, rgb, 0.02)
+    return Material(
+        name, float(rng.uniform(lo, hi)), eps, refl, 0.4, 0.0, rgb, 0.02, heat_source=True
+    )
 
 
 def room_box(

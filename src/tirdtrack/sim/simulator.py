@@ -54,6 +54,7 @@ PERSON_ID0 = 1000
 _CARRIED_EMISSIVITY = 0.93
 _GLASS_EMISSIVITY = 0.88
 _STREAM_FPN, _STREAM_FRAME, _STREAM_LIDAR, _STREAM_RGB, _STREAM_CLOTH = 1, 2, 3, 4, 5
+_STREAM_WEATHER = 6
 _FLOOR_ID = 4  # the room shell's z-lo face
 
 
@@ -250,6 +251,8 @@ class Simulator:
         # Each pixel's ray goes through its undistorted normalised coordinates, so the rendered
         # image carries the lens distortion that projection with the same K, D undoes exactly.
         self._dirs_cam = np.stack([xn, yn, np.ones_like(xn)], -1)  # z = 1: t is the depth
+        #: ray length per metre of depth (the medium acts along the ray)
+        self._ray_len = np.linalg.norm(self._dirs_cam, axis=-1).astype(np.float32)
         self._cam_bounds = (xn.min(0), xn.max(0), yn.min(1), yn.max(1))
         self._static_prims, self._static_ids = spec.scene.static_primitives()
         self._tables = spec.scene.tables()
@@ -269,6 +272,9 @@ class Simulator:
         floor = spec.scene.room_materials[_FLOOR_ID]
         self._mirror_gain = float((1 - floor.emissivity) * floor.specular)
         self._L_amb = scene_radiance(spec.scene.reflect_c, 1.0, spec.scene.reflect_c)
+        self._weather = spec.scene.weather
+        #: the medium's own emission: a black body at the air's temperature
+        self._L_air = float(scene_radiance(spec.scene.ambient_c, 1.0, spec.scene.ambient_c))
         #: LiDAR sectors cast for the camera (those that can fall in its field of view).
         self.fov_sectors = self._camera_sectors()
 
@@ -481,6 +487,13 @@ class Simulator:
             temp.ravel()[idx] = radiance_to_temp_c(Lp)
         if self._mirror_gain > 0 and posed:
             self._add_floor_reflections(grid, static, front, posed, L, temp)
+        behind = static_L
+        if self._weather.active:
+            # Fog, rain or smoke along every ray (the sky, no depth, sees only the medium).
+            w = self._weather
+            L = w.thermal(L, depth * self._ray_len, self._L_air)
+            temp = radiance_to_temp_c(L)
+            behind = w.thermal(static_L, static_depth * self._ray_len, self._L_air)
         vis = np.zeros(grid.shape, bool)
         # The target is its body: a carried bag or box (near the air's temperature, often
         # invisible in the thermal image) is drawn and occludes, but is not in the box.
@@ -496,7 +509,7 @@ class Simulator:
             ),
             "T_wc": T_wc,
             "posed": posed,
-            "behind": static_L,
+            "behind": behind,
         }
 
     def _grazing(
@@ -688,6 +701,12 @@ class Simulator:
         drop = np.where(is_person, 0.0, self._tables["dropout"][sid])
         rng = np.random.default_rng([self.seed, _STREAM_LIDAR, sweep + (1 << 20), sector])
         r, intensity, keep = L.measure(buf.t.astype(np.float64), refl, drop, rng)
+        if self._weather.active:
+            w_rng = np.random.default_rng([self.seed, _STREAM_WEATHER, sweep + (1 << 20), sector])
+            r, intensity, keep, medium = self._weather.lidar(
+                r, refl, keep, intensity, w_rng, L.min_range_m
+            )
+            owner = np.where(medium, -1, owner)
         rr = r[keep]
         d = dL[keep]
         pts = np.empty(int(keep.sum()), POINT_DTYPE)
