@@ -21,8 +21,8 @@ def add_parser(
         description=(
             "Simulate a thermal camera (256x192, 25 fps) and a Velodyne VLP-16 on a robot, a mast, "
             "a drone or in the hand, indoors or outdoors, in clear air, fog, rain or smoke, with "
-            "walking, sitting and bending people, and write the sequence in the project format (raw "
-            "16-bit thermal, projected LiDAR depth, dense true depth, tight boxes from the "
+            "walking, sitting and bending people, and write the sequence in the project format "
+            "(raw 16-bit thermal, projected LiDAR depth, dense true depth, tight boxes from the "
             "object-id buffer). The same command twice gives byte-identical files."
         ),
     )
