@@ -126,3 +126,19 @@ def test_fog_fades_the_target_and_shortens_the_lidar() -> None:
         r_clear = np.linalg.norm(f_clear.lidar_xyz, axis=1)
         assert np.percentile(r_fog, 90) < np.percentile(r_clear, 90)
         assert np.mean(r_fog < 8.0) > np.mean(r_clear < 8.0)  # the droplets' echoes
+
+
+def test_smoke_veils_the_visible_image_but_not_the_thermal_one() -> None:
+    spec = next(
+        s
+        for s in (build_scenario("weather", k, 2.0) for k in range(30))
+        if s.scene.weather.kind == "smoke" and s.scene.weather.visibility_m < 8
+    )
+    clear_spec = replace(spec, scene=replace(spec.scene, weather=Weather()))
+    smoke = Simulator(spec, seed=1, rgb_lighting="lit").frame(5)
+    clear = Simulator(clear_spec, seed=1, rgb_lighting="lit").frame(5)
+    # Visible: a white-out (V under 8 m); thermal: the smoke's LWIR extinction is a tenth of it.
+    assert smoke.rgb.std() < 0.5 * clear.rgb.std()
+    assert np.percentile(smoke.temp_c, 95) - np.percentile(smoke.temp_c, 5) > 0.4 * (
+        np.percentile(clear.temp_c, 95) - np.percentile(clear.temp_c, 5)
+    )
