@@ -54,21 +54,31 @@ def value_noise(px: np.ndarray, py: np.ndarray, pz: np.ndarray, cell_m: float) -
     ix, iy, iz = (np.floor(v).astype(np.int64) for v in (x, y, z))
     fx, fy, fz = x - ix, y - iy, z - iz
     fx, fy, fz = (f * f * (3 - 2 * f) for f in (fx, fy, fz))  # smoothstep
-
-    def h(i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
-        v = (i * 73856093) ^ (j * 19349663) ^ (k * 83492791)
-        v = (v ^ (v >> 13)) * 1274126177
-        v = v ^ (v >> 16)
-        return (v & 0xFFFF).astype(np.float32) / np.float32(32767.5) - 1
-
+    # The lattice hash is (i·73856093) ^ (j·19349663) ^ (k·83492791), mixed. Its per-axis
+    # products and the weights' pair products are shared by the 8 corners, so they are formed
+    # once (the same integers and the same float products, in the same order, as corner by
+    # corner: bit-identical, ~2× faster).
+    a = (ix * 73856093, (ix + 1) * 73856093)
+    b = (iy * 19349663, (iy + 1) * 19349663)
+    c = (iz * 83492791, (iz + 1) * 83492791)
+    w_x = (1 - fx, fx)
+    w_y = (1 - fy, fy)
+    w_z = (1 - fz, fz)
     out = np.zeros(x.shape, np.float32)
     for dx in (0, 1):
-        wx = fx if dx else 1 - fx
         for dy in (0, 1):
-            wy = fy if dy else 1 - fy
+            ab = a[dx] ^ b[dy]
+            wxy = w_x[dx] * w_y[dy]
             for dz in (0, 1):
-                wz = fz if dz else 1 - fz
-                out += wx * wy * wz * h(ix + dx, iy + dy, iz + dz)
+                v = ab ^ c[dz]
+                v ^= v >> 13
+                v *= 1274126177
+                v ^= v >> 16
+                v &= 0xFFFF
+                hv = v.astype(np.float32)
+                hv /= np.float32(32767.5)
+                hv -= 1
+                out += wxy * w_z[dz] * hv
     return out
 
 
