@@ -45,3 +45,33 @@ def test_room_box_by_kind() -> None:
     assert 2.4 <= hi[1] - lo[1] <= 3.4 and hi[0] >= 16.0
     with pytest.raises(ValueError, match="room kind"):
         room_box("stadium", np.random.default_rng(0))
+
+
+def _value_noise_by_corner(px, py, pz, cell_m):
+    """The definition, corner by corner: trilinear weights × the mixed lattice hash."""
+    x, y, z = (np.asarray(v, np.float32) / np.float32(cell_m) for v in (px, py, pz))
+    ix, iy, iz = (np.floor(v).astype(np.int64) for v in (x, y, z))
+    fx, fy, fz = ((f * f * (3 - 2 * f)) for f in (x - ix, y - iy, z - iz))
+    out = np.zeros(x.shape, np.float32)
+    for dx in (0, 1):
+        for dy in (0, 1):
+            for dz in (0, 1):
+                v = ((ix + dx) * 73856093) ^ ((iy + dy) * 19349663) ^ ((iz + dz) * 83492791)
+                v = (v ^ (v >> 13)) * 1274126177
+                v = v ^ (v >> 16)
+                hv = (v & 0xFFFF).astype(np.float32) / np.float32(32767.5) - 1
+                w = (fx if dx else 1 - fx) * (fy if dy else 1 - fy) * (fz if dz else 1 - fz)
+                out += w * hv
+    return out
+
+
+def test_value_noise_is_bit_identical_to_its_definition() -> None:
+    from tirdtrack.sim.scene import value_noise
+
+    g = np.random.default_rng(3)
+    for cell in (0.07, 0.45, 1.6):
+        p = [g.uniform(-120, 120, (64, 80)).astype(np.float32) for _ in range(3)]
+        ref = _value_noise_by_corner(*p, cell)
+        got = value_noise(*p, cell)
+        assert got.dtype == np.float32 and np.array_equal(got, ref)
+        assert got.min() >= -1.0 and got.max() <= 1.0
