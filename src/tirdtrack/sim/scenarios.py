@@ -678,6 +678,21 @@ def _exit_reenter(rng: np.random.Generator, duration: float) -> ScenarioSpec:
     )
 
 
+def _leading_path(
+    rng: np.random.Generator, room: _Room, start_xy: np.ndarray, speed: float
+) -> np.ndarray:
+    """Waypoints of a target leading a follower down the room from ``start_xy``, weaving
+    within ±2.5 m, turning round near the far end (60 points, occasional pauses)."""
+    pts = [start_xy]
+    y_lo, y_hi = max(room.y_lo, -2.5), min(room.y_hi, 2.5)
+    while len(pts) < 60:
+        nx = pts[-1][0] + float(rng.uniform(1.5, 3.0))
+        if nx > room.x_hi - 1.0:
+            nx = float(rng.uniform(3.0, 5.0))  # turn round and come back
+        pts.append(np.array([nx, float(rng.uniform(y_lo, y_hi))]))
+    return _walk_through(pts, speed, rng, 0.15)
+
+
 def _follow(target: Trajectory, duration: float, keep_m: float, v_max: float) -> RobotPath:
     """A simple person-following controller at 25 Hz: turn to face, drive to keep ``keep_m``."""
     dt = 0.04
@@ -703,17 +718,8 @@ def _ego_motion(rng: np.random.Generator, duration: float) -> ScenarioSpec:
     speed = float(rng.uniform(0.7, 1.1))
     length = max(20.0, duration * speed + 8.0) if kind == "corridor" else 12.5
     room, amb = _common(rng, kind, length)
-    # The target leads the robot down the room with lateral weaving.
-    pts = [np.array([2.5, float(np.clip(0.0, room.y_lo, room.y_hi))])]
-    y_lo, y_hi = max(room.y_lo, -2.5), min(room.y_hi, 2.5)
-    while len(pts) < 60:
-        last = pts[-1]
-        nx = last[0] + float(rng.uniform(1.5, 3.0))
-        if nx > room.x_hi - 1.0:
-            nx = float(rng.uniform(3.0, 5.0))  # turn round and come back
-        pts.append(np.array([nx, float(rng.uniform(y_lo, y_hi))]))
-    wp = _walk_through(pts, speed, rng, 0.15)
-    traj = Trajectory(_extend(wp, duration + 1))
+    start = np.array([2.5, float(np.clip(0.0, room.y_lo, room.y_hi))])
+    traj = Trajectory(_extend(_leading_path(rng, room, start, speed), duration + 1))
     robot = _follow(traj, duration + 1.0, float(rng.uniform(2.0, 3.0)), 1.0)
     plan = _Plan(room, amb, (random_person(rng, amb), traj), robot=robot, clutter=0.4)
     return _assemble(
@@ -903,15 +909,9 @@ def _handheld(rng: np.random.Generator, duration: float) -> ScenarioSpec:
             room, amb = _common(rng, outdoor_p=1.0, length_m=length)
         else:
             room, amb = _common(rng, "corridor" if rng.random() < 0.6 else "classroom", length)
-        # The target leads down the area, weaving; the carrier keeps 2.5–4.5 m behind.
-        y_lo, y_hi = max(room.y_lo, -2.5), min(room.y_hi, 2.5)
-        pts = [np.array([3.0, 0.0])]
-        while len(pts) < 60:
-            nx = pts[-1][0] + float(rng.uniform(1.5, 3.0))
-            if nx > room.x_hi - 1.0:
-                nx = float(rng.uniform(3.0, 5.0))  # turn round and come back
-            pts.append(np.array([nx, float(rng.uniform(y_lo, y_hi))]))
-        traj = Trajectory(_extend(_walk_through(pts, speed, rng, 0.15), duration + 1))
+        # The target leads down the area; the carrier keeps 2.5–4.5 m behind.
+        path = _leading_path(rng, room, np.array([3.0, 0.0]), speed)
+        traj = Trajectory(_extend(path, duration + 1))
         robot = _follow(traj, duration + 1.0, float(rng.uniform(2.5, 4.5)), 1.5)
     else:
         room, amb = _common(rng)
