@@ -264,6 +264,8 @@ class Simulator:
         self._vig = self.rig.thermal.vignetting_gain(H, W)
         self._agc = AgcState(**self.rig.agc) if agc else None
         self._static_cache: tuple | None = None
+        #: the static scene seen through the medium (weather), cached with it
+        self._behind_cache: np.ndarray | None = None
         self._grid_cache: RayGrid | None = None
         self._sector_cache: dict[tuple[int, int], np.ndarray] = {}
         self._people_L = self._people_radiance()
@@ -493,7 +495,12 @@ class Simulator:
             w = self._weather
             L = w.thermal(L, depth * self._ray_len, self._L_air)
             temp = radiance_to_temp_c(L)
-            behind = w.thermal(static_L, static_depth * self._ray_len, self._L_air)
+            if self._behind_cache is not None:
+                behind = self._behind_cache
+            else:
+                behind = w.thermal(static_L, static_depth * self._ray_len, self._L_air)
+                if self._still:
+                    self._behind_cache = behind
         vis = np.zeros(grid.shape, bool)
         # The target is its body: a carried bag or box (near the air's temperature, often
         # invisible in the thermal image) is drawn and occludes, but is not in the box.
